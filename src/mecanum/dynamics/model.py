@@ -1,0 +1,86 @@
+"""The per-vehicle linear form shared by every dynamic model, and its packing for the kernel.
+
+A model is a function ``form(vehicle, surface, ...) -> ModelForm``; the kernel in
+:mod:`.kernel` integrates any ``ModelForm``. See :mod:`.kernel` for the equation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..surface import Surface
+from ..vehicle import G_STANDARD, Vehicle
+from . import kernel as K
+
+#: Smallest stiction band we use [m/s] (our choice: 0.1 mm/s, far below any speed the
+#: paper discusses). The band actually used also keeps the regularised resistance stable
+#: under RK4 at the chosen step (see :func:`stiction_band`).
+V_EPS_MIN = 1e-4
+
+
+@dataclass(frozen=True)
+class ModelForm:
+    """Matrices of one vehicle's model (SI units).
+
+    nu_dot = B M - B_res M_res + omega (vy c_x - vx c_y) + a_ext; wheel rates Jw nu.
+    ``mass_matrix`` is the generalised inertia the model implies (used for energy), or
+    None when the model has none (the printed paper model).
+    """
+
+    name: str
+    B: np.ndarray  # (3, 4)
+    B_res: np.ndarray  # (3, 4)
+    Jw: np.ndarray  # (4, 3)
+    c_x: np.ndarray  # (3,)
+    c_y: np.ndarray  # (3,)
+    a_ext: np.ndarray  # (3,)
+    mass_matrix: np.ndarray | None
+
+
+def slope_force(vehicle: Vehicle, slope_angle_rad: float) -> np.ndarray:
+    """Body-frame gravity force (Fx, Fy, Mz) on a slope that falls along +x [N, N, N m]."""
+    return np.array([vehicle.mass_kg * G_STANDARD * np.sin(slope_angle_rad), 0.0, 0.0])
+
+
+def stiction_band(form: ModelForm, vehicle: Vehicle, surface: Surface, dt_s: float) -> float:
+    """Stiction band v_eps [m/s]: max(V_EPS_MIN, the band that keeps RK4 stable at dt).
+
+    Inside the band the Coulomb term is a linear damper F0 P R^2 / v_eps per wheel; its
+    largest rate lambda = max eig(B_res diag(F0 P R^2) Jw) / v_eps must satisfy
+    lambda dt <= 1.5 (RK4 is stable to 2.78; our margin).
+    """
+    d = np.diag(surface.rolling_F0 * vehicle.loads_N * vehicle.radii_m**2)
+    lam1 = float(np.max(np.abs(np.linalg.eigvals(form.B_res @ d @ form.Jw))))
+    return max(V_EPS_MIN, lam1 * dt_s / 1.5)
+
+
+def pack(form: ModelForm, vehicle: Vehicle, surface: Surface, v_eps: float) -> np.ndarray:
+    """One kernel parameter row (length :data:`kernel.N_PARAMS`) for this vehicle."""
+    p = np.zeros(K.N_PARAMS)
+    p[K.B0 : K.B0 + 12] = form.B.ravel()
+    p[K.BR0 : K.BR0 + 12] = form.B_res.ravel()
+    p[K.JW0 : K.JW0 + 12] = form.Jw.ravel()
+    p[K.R0 : K.R0 + 4] = vehicle.radii_m
+    p[K.P0 : K.P0 + 4] = vehicle.loads_N
+    pos = vehicle.positions_m
+    p[K.X0 : K.X0 + 4] = pos[:, 0]
+    p[K.Y0 : K.Y0 + 4] = pos[:, 1]
+    p[K.CX0 : K.CX0 + 3] = form.c_x
+    p[K.CY0 : K.CY0 + 3] = form.c_y
+    p[K.AE0 : K.AE0 + 3] = form.a_ext
+    # null space of B for the stiction balance test
+    u, sv, vt = np.linalg.svd(form.B)
+    full = sv[-1] > 1e-9 * sv[0]
+    p[K.IRANK] = 1.0 if full else 0.0
+    p[K.NV0 : K.NV0 + 4] = vt[-1] if full else 0.0
+    p[K.Q0 : K.Q0 + 4] = np.linalg.pinv(form.B) @ form.a_ext
+    p[K.IK] = surface.rolling_K_s_per_m
+    p[K.IF0] = surface.rolling_F0
+    p[K.IEPS] = v_eps
+    p[K.J10 : K.J10 + 4] = vehicle.spin_inertias_kgm2
+    d = vehicle.roller_angles_rad
+    p[K.CD0 : K.CD0 + 4] = np.cos(d)
+    p[K.SD0 : K.SD0 + 4] = vehicle.handedness * np.sin(d)
+    return p
