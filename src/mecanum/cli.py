@@ -1,0 +1,96 @@
+"""The ``mecanum`` command.
+
+User errors (:class:`~mecanum.errors.UserInputError`) print one line and exit with code 2;
+anything else is a bug and keeps its traceback.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+from typing import Annotated
+
+import typer
+
+from .errors import UserInputError
+
+#: Command modules in mecanum.commands; each exposes register(app).
+COMMANDS = ("simulate", "identify", "track", "study", "reproduce")
+
+app = typer.Typer(
+    name="mecanum",
+    help=(
+        "Dynamics, identification and control of four-wheel Mecanum vehicles (AGVs), after "
+        "Tong et al. (2024), with the paper's printed equations available beside the exact "
+        "model. SI units in files; angles in degrees only where a name ends in _deg."
+    ),
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+
+def _version(value: bool) -> None:
+    if value:
+        from . import __version__
+
+        typer.echo(f"mecanum {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: Annotated[
+        bool, typer.Option("--version", callback=_version, is_eager=True, help="Show the version.")
+    ] = False,
+) -> None:
+    """Dynamics, identification and control of Mecanum-wheel vehicles."""
+
+
+for _name in COMMANDS:
+    try:
+        _mod = importlib.import_module(f".commands.{_name}", __package__)
+    except ModuleNotFoundError as _e:  # a command still being written; the others work
+        if _e.name != f"{__package__}.commands.{_name}":
+            raise
+        continue
+    _mod.register(app)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point: run the app, turning user errors into one line and exit code 2."""
+    try:
+        app(args=argv, standalone_mode=False)
+    except UserInputError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    except typer.Exit as e:
+        return int(e.exit_code or 0)
+    except typer.Abort:
+        print("aborted", file=sys.stderr)
+        return 130
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    except Exception as e:  # click usage errors: one line, code 2
+        import click
+
+        if isinstance(e, click.exceptions.UsageError):
+            msg = e.format_message()
+            ctx = e.ctx.command_path if e.ctx else "mecanum"
+            print(f"error: {ctx}: {msg}", file=sys.stderr)
+            return 2
+        if isinstance(e, click.exceptions.ClickException):
+            print(f"error: {e.format_message()}", file=sys.stderr)
+            return 2
+        raise
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
+
+
+def run() -> None:
+    """Console-script entry point (``mecanum``)."""
+    sys.exit(main())

@@ -1,0 +1,139 @@
+"""`mecanum simulate`: one scenario file -> trajectory, summary and plots."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from ..errors import UserInputError
+
+
+def run_simulate(
+    scenario_path: Path,
+    out: Path,
+    model: str | None = None,
+    surfaces: Path | None = None,
+    method: str = "rk4",
+    parquet: bool = False,
+    quiet: bool = False,
+) -> dict:
+    """Run one scenario and write DIR/trajectory.csv, summary.json and PNG plots.
+
+    Validates everything before writing anything; output is staged and moved into ``out``
+    only when complete. Returns the summary dict.
+    """
+    from .. import __version__
+    from ..config import load_scenario
+    from ..io import atomic_write_json, staged_output_dir
+    from ..plots import save
+    from ..plots.core import plot_path, plot_speeds, plot_wheels
+    from ..simulate import simulate
+    from ..surface import load_surface_library
+
+    sc = load_scenario(scenario_path)
+    if model is not None:
+        if model not in ("exact", "paper"):
+            raise UserInputError("--model", model, "exact or paper")
+        sc = sc.model_copy(update={"model": model})
+    library = load_surface_library(surfaces) if surfaces else None
+    vehicle = sc.build_vehicle()
+    surface = sc.build_surface(library)
+    traj = simulate(
+        vehicle,
+        surface,
+        sc.build_drive(),
+        sc.duration_s,
+        sc.dt_s,
+        model=sc.model,
+        initial=sc.initial_state(),
+        method=method,
+        record_every=sc.record_every,
+        **sc.model_options(),
+    )
+    summary = traj.summary()
+    summary["scenario"] = str(scenario_path.name)
+    summary["title"] = sc.title
+    summary["vehicle"] = vehicle.describe()
+    summary["surface"] = surface.describe()
+    summary["provenance"] = {"vehicle": vehicle.provenance, "surface": surface.provenance}
+    summary["software"] = {"mecanum": __version__}
+    with staged_output_dir(out) as stage:
+        traj.to_csv(stage / "trajectory.csv")
+        if parquet:
+            traj.to_parquet(stage / "trajectory.parquet")
+        atomic_write_json(stage / "summary.json", summary)
+        label = sc.title or scenario_path.stem
+        save(
+            plot_speeds(traj, f"Fig. 5 - speeds vs time: {label} ({sc.model} model)"),
+            stage / "speeds.png",
+        )
+        save(plot_path(traj, f"Path in the plane: {label} ({sc.model} model)"), stage / "path.png")
+        save(plot_wheels(traj), stage / "wheels.png")
+    if not quiet:
+        _print_summary(summary, out)
+    return summary
+
+
+def _print_summary(summary: dict, out: Path) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    def fmt(v: object) -> str:
+        if v is None:
+            return "-"
+        if isinstance(v, float):
+            return f"{v:.6g}"
+        if isinstance(v, dict):
+            return json.dumps({k: round(x, 6) if isinstance(x, float) else x for k, x in v.items()})
+        return str(v)
+
+    table = Table(title=f"mecanum simulate: {summary['scenario']} ({summary['model']} model)")
+    table.add_column("quantity")
+    table.add_column("value", justify="right")
+    for key in (
+        "steady_speed_m_s",
+        "time_to_two_thirds_steady_s",
+        "steady_yaw_rate_rad_s",
+        "distance_m",
+        "final_pose",
+        "motor_energy_J",
+        "resistance_energy_J",
+        "kinetic_energy_change_J",
+        "max_adhesion_use",
+        "slip_predicted",
+    ):
+        table.add_row(key, fmt(summary.get(key)))
+    Console().print(table)
+    Console().print(f"wrote {out}/trajectory.csv, summary.json, speeds.png, path.png, wheels.png")
+
+
+def register(app: typer.Typer) -> None:
+    """Add the ``simulate`` command to ``app``."""
+
+    @app.command("simulate", short_help="Simulate one scenario file (trajectory, summary, plots).")
+    def simulate_cmd(
+        scenario: Annotated[Path, typer.Argument(help="Scenario TOML file (see examples/).")],
+        out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.")],
+        model: Annotated[
+            Optional[str],  # noqa: UP045 - typer needs Optional here
+            typer.Option(help="Override the scenario's model: exact (default) or paper."),
+        ] = None,
+        surfaces: Annotated[
+            Optional[Path],  # noqa: UP045
+            typer.Option(help="Surface library TOML (as written by `mecanum identify`)."),
+        ] = None,
+        method: Annotated[
+            str, typer.Option(help="rk4 (compiled, fixed step) or reference (solve_ivp, slow).")
+        ] = "rk4",
+        parquet: Annotated[bool, typer.Option(help="Also write trajectory.parquet.")] = False,
+    ) -> None:
+        """Simulate one scenario: writes OUT/trajectory.csv (t, X, Y, psi, vx, vy, omega,
+        phi_dot_1..4, M_1..4, resistance, contact forces; SI units), OUT/summary.json
+        (steady speed, time to 2/3 of it, distance, final pose, motor and resistance
+        energy) and the plots speeds.png (as the paper's Fig. 5), path.png, wheels.png."""
+        if method not in ("rk4", "reference"):
+            raise UserInputError("--method", method, "rk4 or reference")
+        run_simulate(scenario, out, model, surfaces, method, parquet)

@@ -1,0 +1,348 @@
+"""The scenario file (TOML): schema, defaults, and one-line errors.
+
+```toml
+model = "exact"                      # or "paper"
+duration_s = 25.0
+dt_s = 0.001
+
+[vehicle]
+preset = "paper-table-1"             # the keys below override the preset
+roller_angle_deg = 45.0              # one number, or four (wheels 1..4)
+
+[surface]
+preset = "concrete"                  # or a name from `library` / --surfaces
+
+[drive]
+torques_Nm = [0.1, 0.1, 0.1, 0.1]    # constant; or a schedule:
+# [[drive.schedule]]  t_s = 0.0  torques_Nm = [...]
+
+[initial]                            # optional, all zero by default
+```
+
+Every table forbids unknown keys. :func:`load_scenario` turns any schema violation into a
+:class:`~mecanum.errors.UserInputError` naming the key, the value and what is allowed.
+Subclass :class:`Scenario` to add tables (the tracking command adds ``[reference]`` and
+``[controller]``).
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+from typing import Annotated, Any, Literal, TypeVar
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from .drive import TorqueSchedule
+from .errors import UserInputError
+from .surface import Surface, load_surface_library, surface_preset
+from .vehicle import (
+    G_STANDARD,
+    PAPER_TABLE_1,
+    Vehicle,
+    box_yaw_inertia,
+    make_vehicle,
+)
+
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+
+
+class _Table(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+def _one_or_four(v: Any, name: str, lo: float | None = None) -> Any:
+    vals = v if isinstance(v, list) else [v]
+    if len(vals) not in (1, 4):
+        raise ValueError(f"one number or four (wheels 1..4) for {name}")
+    for x in vals:
+        if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
+            raise ValueError(f"finite numbers for {name}")
+        if lo is not None and x <= lo:
+            raise ValueError(f"numbers > {lo} for {name}")
+    return v
+
+
+class VehicleTable(_Table):
+    """[vehicle]: a preset and overrides (SI units, angles in degrees)."""
+
+    preset: Literal["paper-table-1"] = "paper-table-1"
+    roller_angle_deg: float | list[float] | None = None
+    mass_kg: Positive | None = None
+    wheel_mass_kg: NonNegative | None = None
+    body_length_m: Positive | None = None
+    body_width_m: Positive | None = None
+    wheel_radius_m: Positive | None = None
+    wheel_width_m: Positive | None = None
+    half_wheelbase_m: Positive | None = None
+    half_track_m: Positive | None = None
+    yaw_inertia_kgm2: Positive | None = None
+    wheel_spin_inertia_kgm2: float | list[float] | None = None
+    wheel_load_N: float | list[float] | None = None
+
+    @field_validator("roller_angle_deg")
+    @classmethod
+    def _angles(cls, v: Any) -> Any:
+        if v is None:
+            return v
+        _one_or_four(v, "roller_angle_deg")
+        for x in v if isinstance(v, list) else [v]:
+            if not 0.0 <= x <= 89.0:
+                raise ValueError("angles with 0 <= angle <= 89 degrees")
+        return v
+
+    @field_validator("wheel_spin_inertia_kgm2", "wheel_load_N")
+    @classmethod
+    def _positive_per_wheel(cls, v: Any, info: Any) -> Any:
+        return v if v is None else _one_or_four(v, info.field_name, lo=0.0)
+
+
+class SurfaceTable(_Table):
+    """[surface]: a preset (or a name in ``library``) and overrides."""
+
+    preset: str = "concrete"
+    library: str | None = None
+    rolling_K_s_per_m: NonNegative | None = None
+    rolling_F0: NonNegative | None = None
+    adhesion_longitudinal: Positive | None = None
+    adhesion_lateral: Positive | None = None
+
+
+class ScheduleKnot(_Table):
+    """One knot of a piecewise-linear torque schedule."""
+
+    t_s: NonNegative
+    torques_Nm: list[Finite]
+
+    @field_validator("torques_Nm")
+    @classmethod
+    def _four(cls, v: list[float]) -> list[float]:
+        if len(v) != 4:
+            raise ValueError("four torques (wheels 1..4)")
+        return v
+
+
+class DriveTable(_Table):
+    """[drive]: constant torques or a schedule (exactly one of the two)."""
+
+    torques_Nm: list[Finite] | None = None
+    schedule: list[ScheduleKnot] | None = None
+
+    @field_validator("torques_Nm")
+    @classmethod
+    def _four(cls, v: list[float] | None) -> list[float] | None:
+        if v is not None and len(v) != 4:
+            raise ValueError("four torques (wheels 1..4)")
+        return v
+
+    @model_validator(mode="after")
+    def _exactly_one(self) -> DriveTable:
+        if (self.torques_Nm is None) == (self.schedule is None):
+            raise ValueError("exactly one of torques_Nm or [[drive.schedule]]")
+        if self.schedule is not None:
+            ts = [k.t_s for k in self.schedule]
+            if any(b < a for a, b in zip(ts[:-1], ts[1:])):
+                raise ValueError("schedule times t_s in non-decreasing order")
+        return self
+
+
+class InitialTable(_Table):
+    """[initial]: initial pose and body twist."""
+
+    X_m: Finite = 0.0
+    Y_m: Finite = 0.0
+    psi_deg: Finite = 0.0
+    vx_m_s: Finite = 0.0
+    vy_m_s: Finite = 0.0
+    omega_rad_s: Finite = 0.0
+
+
+class Scenario(_Table):
+    """A simulation scenario (top level of the TOML file)."""
+
+    model: Literal["exact", "paper"] = "exact"
+    duration_s: Positive = 25.0
+    dt_s: Annotated[float, Field(gt=0, le=0.05, allow_inf_nan=False)] = 1e-3
+    record_every: Annotated[int, Field(ge=1)] = 1
+    paper_resistance: Literal["pattern", "literal"] = "pattern"
+    title: str | None = None
+    vehicle: VehicleTable = VehicleTable()
+    surface: SurfaceTable = SurfaceTable()
+    drive: DriveTable = DriveTable(torques_Nm=[0.1, 0.1, 0.1, 0.1])
+    initial: InitialTable = InitialTable()
+    #: folder of the scenario file, for relative paths (set by load_scenario)
+    base_dir: str = Field(default=".", exclude=True)
+
+    @model_validator(mode="after")
+    def _whole_steps(self) -> Scenario:
+        n = round(self.duration_s / self.dt_s)
+        if abs(n * self.dt_s - self.duration_s) > 1e-9 * max(1.0, self.duration_s):
+            raise ValueError(f"duration_s a whole multiple of dt_s = {self.dt_s}")
+        if n % self.record_every:
+            raise ValueError(f"record_every a divisor of the {n} steps")
+        return self
+
+    # ---- builders -------------------------------------------------------------------
+    def build_vehicle(self) -> Vehicle:
+        """The vehicle: preset values, overridden by the keys given (see module doc).
+
+        Without ``yaw_inertia_kgm2`` the yaw inertia is computed from the box body and the
+        wheels (paper eq. 14, :func:`mecanum.vehicle.box_yaw_inertia`); without
+        ``wheel_load_N`` the load is the preset's (paper Table 1, 16.17 N) unless the mass
+        was changed, then the static m g / 4.
+        """
+        return build_vehicle(self.vehicle)
+
+    def build_surface(self, library: dict[str, Surface] | None = None) -> Surface:
+        """The surface: preset (or library entry), overridden by the keys given."""
+        lib = dict(library or {})
+        if self.surface.library:
+            path = Path(self.surface.library)
+            if not path.is_absolute():
+                path = Path(self.base_dir) / path
+            lib = {**load_surface_library(path), **lib}
+        base = surface_preset(self.surface.preset, lib)
+        over = {
+            k: getattr(self.surface, k)
+            for k in (
+                "rolling_K_s_per_m",
+                "rolling_F0",
+                "adhesion_longitudinal",
+                "adhesion_lateral",
+            )
+            if getattr(self.surface, k) is not None
+        }
+        if not over:
+            return base
+        vals = {**base.describe(), **over}
+        vals.pop("name")
+        prov = dict(base.provenance)
+        prov["overrides"] = f"scenario file: {sorted(over)}"
+        return Surface(name=base.name, provenance=prov, **vals)
+
+    def build_drive(self) -> TorqueSchedule:
+        """The torque input as a :class:`~mecanum.drive.TorqueSchedule` [N m]."""
+        if self.drive.schedule is not None:
+            return TorqueSchedule(
+                np.array([k.t_s for k in self.drive.schedule]),
+                np.array([k.torques_Nm for k in self.drive.schedule]),
+            )
+        return TorqueSchedule.constant(np.array(self.drive.torques_Nm))
+
+    def initial_state(self) -> np.ndarray:
+        """(X, Y, psi, vx, vy, omega) in SI units."""
+        i = self.initial
+        return np.array([i.X_m, i.Y_m, math.radians(i.psi_deg), i.vx_m_s, i.vy_m_s, i.omega_rad_s])
+
+    def model_options(self) -> dict[str, Any]:
+        """Extra keyword arguments of the chosen model."""
+        return {"resistance": self.paper_resistance} if self.model == "paper" else {}
+
+
+def build_vehicle(table: VehicleTable) -> Vehicle:
+    """Vehicle from a [vehicle] table (see :meth:`Scenario.build_vehicle`)."""
+    base = {k: v for k, (v, _) in PAPER_TABLE_1.items()}
+    prov = {k: why for k, (_, why) in PAPER_TABLE_1.items()}
+    given = table.model_dump(exclude_none=True, exclude={"preset"})
+    for k in given:
+        prov[k] = "scenario file"
+    p = {**base, **given}
+    if "yaw_inertia_kgm2" not in given:
+        body = p["mass_kg"] - 4.0 * p["wheel_mass_kg"]
+        if body <= 0:
+            raise UserInputError(
+                "vehicle.mass_kg", p["mass_kg"], f"> 4 x wheel_mass_kg = {4 * p['wheel_mass_kg']}"
+            )
+        p["yaw_inertia_kgm2"] = box_yaw_inertia(
+            body,
+            p["body_length_m"],
+            p["body_width_m"],
+            p["wheel_mass_kg"],
+            p["wheel_radius_m"],
+            p["wheel_width_m"],
+            p["half_wheelbase_m"],
+            p["half_track_m"],
+        )
+        prov["yaw_inertia_kgm2"] = "paper eq. 14 with a box body and disc wheels (computed)"
+    if "wheel_load_N" not in given and "mass_kg" in given:
+        p["wheel_load_N"] = p["mass_kg"] * G_STANDARD / 4.0
+        prov["wheel_load_N"] = "static m g / 4 (computed from the scenario's mass)"
+    return make_vehicle(
+        mass_kg=p["mass_kg"],
+        wheel_radius_m=p["wheel_radius_m"],
+        half_wheelbase_m=p["half_wheelbase_m"],
+        half_track_m=p["half_track_m"],
+        yaw_inertia_kgm2=p["yaw_inertia_kgm2"],
+        wheel_spin_inertia_kgm2=np.asarray(p["wheel_spin_inertia_kgm2"], dtype=float),
+        roller_angle_rad=np.radians(np.asarray(p["roller_angle_deg"], dtype=float)),
+        wheel_load_N=np.asarray(p["wheel_load_N"], dtype=float),
+        name=table.preset if not given else f"{table.preset} (modified)",
+        provenance=prov,
+    )
+
+
+S = TypeVar("S", bound=Scenario)
+
+
+def validation_to_user_error(
+    err: ValidationError, where: str, schema: type[BaseModel]
+) -> UserInputError:
+    """The first pydantic error as a one-line :class:`UserInputError`."""
+    e = err.errors()[0]
+    loc = ".".join(str(x) for x in e["loc"]) or "(top level)"
+    value = e.get("input")
+    if e["type"] == "extra_forbidden":
+        model: Any = schema
+        for part in e["loc"][:-1]:
+            if isinstance(part, int):
+                continue
+            field = model.model_fields.get(part) if hasattr(model, "model_fields") else None
+            ann = getattr(field, "annotation", None)
+            inner = getattr(ann, "__args__", None)
+            model = inner[0] if inner and hasattr(inner[0], "model_fields") else ann
+        names = sorted(k for k in getattr(model, "model_fields", {}) if k != "base_dir")
+        return UserInputError(loc, value, f"no such key here; allowed keys: {names}", where=where)
+    msg = e["msg"]
+    if msg.startswith("Value error, "):
+        msg = msg[len("Value error, ") :]
+    if isinstance(value, dict):
+        value = "{...}"
+    return UserInputError(loc, value, msg[0].lower() + msg[1:], where=where)
+
+
+def parse_scenario(
+    data: dict[str, Any],
+    schema: type[S] = Scenario,
+    where: str = "scenario",
+    base_dir: str | Path = ".",
+) -> S:
+    """Validate a scenario given as a dict (the parsed TOML)."""
+    try:
+        return schema.model_validate({**data, "base_dir": str(base_dir)})
+    except ValidationError as err:
+        raise validation_to_user_error(err, where, schema) from None
+
+
+def load_scenario(path: str | Path, schema: type[S] = Scenario) -> S:
+    """Read and validate a scenario TOML file; user errors become :class:`UserInputError`."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise UserInputError("SCENARIO", str(path), "an existing TOML file") from None
+    except (IsADirectoryError, PermissionError) as e:
+        raise UserInputError("SCENARIO", str(path), f"a readable file ({e.strerror})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise UserInputError("SCENARIO", path.name, f"valid TOML ({e})") from None
+    if "base_dir" in data:
+        raise UserInputError("base_dir", data["base_dir"], "no such key", where=path.name)
+    scenario = parse_scenario(data, schema, where=path.name, base_dir=path.parent)
+    # Build once so that geometry errors (e.g. mass below the wheels' mass) surface here.
+    scenario.build_vehicle()
+    return scenario

@@ -1,0 +1,74 @@
+"""Figures of one simulated run (paper section 3, Fig. 5) and its path in the plane."""
+
+from __future__ import annotations
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.figure import Figure
+
+from ..simulate import Trajectory
+
+
+def plot_speeds(traj: Trajectory, title: str | None = None) -> Figure:
+    """Body-frame speeds vx, vy [m/s] and yaw rate [rad/s] vs time, as the paper's Fig. 5."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(traj.t, traj.vx, label="$V_x$ [m/s]")
+    ax.plot(traj.t, traj.vy, label="$V_y$ [m/s]")
+    if np.any(np.abs(traj.omega) > 1e-9):
+        ax.plot(traj.t, traj.omega, label=r"$\dot\psi$ [rad/s]", ls="--")
+    ax.set_xlabel("time t [s]")
+    ax.set_ylabel("speed [m/s], yaw rate [rad/s]")
+    ax.set_title(title or f"Fig. 5 - V_x, V_y vs time ({traj.model} model)")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    return fig
+
+
+def plot_path(traj: Trajectory, title: str | None = None) -> Figure:
+    """Path of the centre of mass in the world plane, X vs Y [m], with heading arrows."""
+    fig, ax = plt.subplots(figsize=(6, 5))
+    ax.plot(traj.X, traj.Y, lw=1.5, label="centre of mass")
+    idx = np.linspace(0, traj.t.size - 1, 12).astype(int)
+    with np.errstate(invalid="ignore", divide="ignore"):  # a path of zero extent
+        ax.quiver(
+            traj.X[idx],
+            traj.Y[idx],
+            np.cos(traj.psi[idx]),
+            np.sin(traj.psi[idx]),
+            angles="xy",
+            scale=20,
+            width=0.004,
+            color="C3",
+            label="heading x_B",
+        )
+    ax.plot(traj.X[0], traj.Y[0], "go", label="start")
+    ax.plot(traj.X[-1], traj.Y[-1], "rs", label="end")
+    ax.set_xlabel("X [m]")
+    ax.set_ylabel("Y [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_title(title or f"Path in the plane ({traj.model} model)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    return fig
+
+
+def plot_wheels(traj: Trajectory, title: str | None = None) -> Figure:
+    """Per-wheel rates [rad/s], torques and resistance moments [N m], adhesion use [-]."""
+    fig, axs = plt.subplots(3, 1, figsize=(7, 7), sharex=True)
+    names = ("1 FL", "2 FR", "3 RL", "4 RR")
+    for i in range(4):
+        axs[0].plot(traj.t, traj.wheel_rates[:, i], label=f"wheel {names[i]}")
+        axs[1].plot(traj.t, traj.torques[:, i], label=f"M {names[i]}")
+        axs[1].plot(traj.t, traj.resistance[:, i], ls=":", color=f"C{i}")
+        axs[2].plot(traj.t, traj.adhesion_use[:, i])
+    axs[2].axhline(1.0, color="k", ls="--", lw=1, label="adhesion limit")
+    axs[0].set_ylabel(r"$\dot\varphi_i$ [rad/s]")
+    axs[1].set_ylabel("M (solid), M_res (dotted) [N m]")
+    axs[2].set_ylabel("adhesion use [-]")
+    axs[2].set_xlabel("time t [s]")
+    axs[0].legend(fontsize=8, ncol=4)
+    axs[2].legend(fontsize=8)
+    for a in axs:
+        a.grid(True, alpha=0.3)
+    axs[0].set_title(title or f"Wheels: rates, torques, resistance, grip ({traj.model} model)")
+    return fig
