@@ -60,7 +60,8 @@ for _name in COMMANDS:
 def main(argv: list[str] | None = None) -> int:
     """Entry point: run the app, turning user errors into one line and exit code 2."""
     try:
-        app(args=argv, standalone_mode=False)
+        # standalone_mode=False: click returns (not raises) the code of typer.Exit(n)
+        rv = app(args=argv, standalone_mode=False)
     except UserInputError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -84,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"error: {e.format_message()}", file=sys.stderr)
             return 2
         raise
-    return 0
+    return int(rv) if isinstance(rv, int) else 0
 
 
 if __name__ == "__main__":

@@ -12,9 +12,12 @@ vehicle is (X, Y, psi, vx, vy, omega): world pose and body twist, SI units.
 Stiction (DESIGN.md 3, "it must behave at v = 0"): we use a regularised Karnopp model.
 * s_i = clip(v_i / v_eps, -1, 1) for a rolling wheel (Coulomb part F0 exact outside the
   band |v| < v_eps);
-* inside the band, a wheel that is being driven (its frictionless rolling acceleration is
+* while the whole vehicle is inside the band (every wheel centre slower than v_eps) and
+  not stuck, a wheel that is being driven (its frictionless rolling acceleration is
   non-zero) gets the full breakaway resistance against that drive, s_i = sign(a_free_i),
-  so that a start from rest is not under-resisted;
+  so that a start from rest is not under-resisted. Once the vehicle moves, the sign is the
+  continuous clip(v/v_eps): a single wheel passing through zero speed while the others roll
+  sees a stiff but smooth damper, never a switching law (which would chatter);
 * a vehicle whose every wheel centre moves slower than v_eps, and whose torques the static
   resistances |r_i| <= F0 P_i R_i can balance, is *stuck*: the integrator sets its twist to
   zero for the step (an at-rest vehicle under less than breakaway torque stays at rest; a
@@ -56,114 +59,142 @@ STATE_DIM = 6
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
-def _torque_at(t, knot_t, knot_m, k, out):
-    """Piecewise-linear torque schedule of vehicle k at time t (held outside the knots)."""
+def _torques4(t, knot_t, knot_m, k):
+    """Piecewise-linear torque schedule of vehicle k at time t (held outside the knots),
+    as a 4-tuple [N m]."""
     n = knot_t.shape[0]
     kk = k if knot_m.shape[0] > 1 else 0
     if n == 1 or t <= knot_t[0]:
-        for i in range(4):
-            out[i] = knot_m[kk, 0, i]
-        return
-    if t >= knot_t[n - 1]:
-        for i in range(4):
-            out[i] = knot_m[kk, n - 1, i]
-        return
-    j = np.searchsorted(knot_t, t, side="right") - 1
-    t0 = knot_t[j]
-    t1 = knot_t[j + 1]
-    w = (t - t0) / (t1 - t0) if t1 > t0 else 1.0
-    for i in range(4):
-        out[i] = (1.0 - w) * knot_m[kk, j, i] + w * knot_m[kk, j + 1, i]
+        j = 0
+        w = 0.0
+    elif t >= knot_t[n - 1]:
+        j = n - 1
+        w = 0.0
+    else:
+        j = np.searchsorted(knot_t, t, side="right") - 1
+        t0 = knot_t[j]
+        t1 = knot_t[j + 1]
+        w = (t - t0) / (t1 - t0) if t1 > t0 else 1.0
+    if w == 0.0:
+        return knot_m[kk, j, 0], knot_m[kk, j, 1], knot_m[kk, j, 2], knot_m[kk, j, 3]
+    u = 1.0 - w
+    return (
+        u * knot_m[kk, j, 0] + w * knot_m[kk, j + 1, 0],
+        u * knot_m[kk, j, 1] + w * knot_m[kk, j + 1, 1],
+        u * knot_m[kk, j, 2] + w * knot_m[kk, j + 1, 2],
+        u * knot_m[kk, j, 3] + w * knot_m[kk, j + 1, 3],
+    )
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _torque_at(t, knot_t, knot_m, k, out):
+    """As :func:`_torques4`, written into ``out`` (4,)."""
+    out[0], out[1], out[2], out[3] = _torques4(t, knot_t, knot_m, k)
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
-def _free_accel(m, p, i, bm0, bm1, bm2):
+def _sign_and_resistance(p, i, v, af, atol, at_rest):
+    """Resistance moment of wheel i [N m] at rolling speed v [m/s] (regularised Karnopp
+    sign, see module docstring); ``af`` is its frictionless rolling acceleration and
+    ``at_rest`` whether the whole vehicle is inside the stiction band."""
+    eps = p[IEPS]
+    if at_rest and abs(af) > atol:
+        sgn = 1.0 if af > 0.0 else -1.0
+    else:
+        sgn = min(1.0, max(-1.0, v / eps))
+    return p[P0 + i] * p[R0 + i] * (p[IK] * v + p[IF0] * sgn)
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _free(p, i, bm0, bm1, bm2):
     return p[R0 + i] * (p[JW0 + 3 * i] * bm0 + p[JW0 + 3 * i + 1] * bm1 + p[JW0 + 3 * i + 2] * bm2)
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
-def _resistance(p, i, vx, vy, om, afree_i, atol):
-    """(wheel rate [rad/s], resistance moment [N m]) of wheel i."""
-    r = p[R0 + i]
-    rate = p[JW0 + 3 * i] * vx + p[JW0 + 3 * i + 1] * vy + p[JW0 + 3 * i + 2] * om
-    v = r * rate
-    eps = p[IEPS]
-    if abs(v) < eps and abs(afree_i) > atol:
-        sgn = 1.0 if afree_i > 0.0 else -1.0
-    else:
-        sgn = min(1.0, max(-1.0, v / eps))
-    return rate, p[P0 + i] * r * (p[IK] * v + p[IF0] * sgn)
+def _rate(p, i, vx, vy, om):
+    return p[JW0 + 3 * i] * vx + p[JW0 + 3 * i + 1] * vy + p[JW0 + 3 * i + 2] * om
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
-def _bm(m, p):
-    bm0 = 0.0
-    bm1 = 0.0
-    bm2 = 0.0
+def _in_band(p, vx, vy, om):
+    """True if every wheel centre moves slower than the stiction band v_eps."""
+    e2 = p[IEPS] * p[IEPS]
     for i in range(4):
-        bm0 += p[B0 + i] * m[i]
-        bm1 += p[B0 + 4 + i] * m[i]
-        bm2 += p[B0 + 8 + i] * m[i]
+        ux = vx - om * p[Y0 + i]
+        uy = vy + om * p[X0 + i]
+        if ux * ux + uy * uy >= e2:
+            return False
+    return True
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _drive(p, m0, m1, m2, m3):
+    """B M (3 components) and the tolerance below which a free acceleration counts as 0."""
+    bm0 = p[B0] * m0 + p[B0 + 1] * m1 + p[B0 + 2] * m2 + p[B0 + 3] * m3
+    bm1 = p[B0 + 4] * m0 + p[B0 + 5] * m1 + p[B0 + 6] * m2 + p[B0 + 7] * m3
+    bm2 = p[B0 + 8] * m0 + p[B0 + 9] * m1 + p[B0 + 10] * m2 + p[B0 + 11] * m3
     amax = 0.0
     for i in range(4):
-        amax = max(amax, abs(_free_accel(m, p, i, bm0, bm1, bm2)))
+        amax = max(amax, abs(_free(p, i, bm0, bm1, bm2)))
     return bm0, bm1, bm2, 1e-9 * amax + 1e-300
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def f6(psi, vx, vy, om, m0, m1, m2, m3, p):
+    """State derivative as a 6-tuple (X', Y', psi', vx', vy', omega') from scalars.
+
+    The pose (X, Y) does not enter; torques m0..m3 [N m]; ``p`` one parameter row.
+    Scalars in, tuple out: no memory traffic, which makes the RK4 step ~2.5x faster than an
+    array-based right-hand side (our measurement).
+    """
+    bm0, bm1, bm2, atol = _drive(p, m0, m1, m2, m3)
+    a0 = p[AE0] + om * (vy * p[CX0] - vx * p[CY0]) + bm0
+    a1 = p[AE0 + 1] + om * (vy * p[CX0 + 1] - vx * p[CY0 + 1]) + bm1
+    a2 = p[AE0 + 2] + om * (vy * p[CX0 + 2] - vx * p[CY0 + 2]) + bm2
+    rest = _in_band(p, vx, vy, om)
+    for i in range(4):
+        v = p[R0 + i] * _rate(p, i, vx, vy, om)
+        q = _sign_and_resistance(p, i, v, _free(p, i, bm0, bm1, bm2), atol, rest)
+        a0 -= p[BR0 + i] * q
+        a1 -= p[BR0 + 4 + i] * q
+        a2 -= p[BR0 + 8 + i] * q
+    c = math.cos(psi)
+    sn = math.sin(psi)
+    return vx * c - vy * sn, vx * sn + vy * c, om, a0, a1, a2
 
 
 @nb.njit(cache=True, error_model="numpy")
 def wheel_terms(s, m, p, rates, mres):
     """Wheel rates [rad/s] and resistance moments [N m] of one vehicle (in place)."""
-    bm0, bm1, bm2, atol = _bm(m, p)
+    bm0, bm1, bm2, atol = _drive(p, m[0], m[1], m[2], m[3])
+    rest = _in_band(p, s[3], s[4], s[5])
     for i in range(4):
-        af = _free_accel(m, p, i, bm0, bm1, bm2)
-        rates[i], mres[i] = _resistance(p, i, s[3], s[4], s[5], af, atol)
+        rate = _rate(p, i, s[3], s[4], s[5])
+        rates[i] = rate
+        af = _free(p, i, bm0, bm1, bm2)
+        mres[i] = _sign_and_resistance(p, i, p[R0 + i] * rate, af, atol, rest)
 
 
 @nb.njit(cache=True, error_model="numpy")
 def deriv(s, m, p, ds):
-    """State derivative of one vehicle: ds = f(s, M) (in place), no allocation."""
-    vx = s[3]
-    vy = s[4]
-    om = s[5]
-    bm0, bm1, bm2, atol = _bm(m, p)
-    a0 = p[AE0] + om * (vy * p[CX0] - vx * p[CY0]) + bm0
-    a1 = p[AE0 + 1] + om * (vy * p[CX0 + 1] - vx * p[CY0 + 1]) + bm1
-    a2 = p[AE0 + 2] + om * (vy * p[CX0 + 2] - vx * p[CY0 + 2]) + bm2
-    for i in range(4):
-        af = _free_accel(m, p, i, bm0, bm1, bm2)
-        _, q = _resistance(p, i, vx, vy, om, af, atol)
-        a0 -= p[BR0 + i] * q
-        a1 -= p[BR0 + 4 + i] * q
-        a2 -= p[BR0 + 8 + i] * q
-    c = math.cos(s[2])
-    sn = math.sin(s[2])
-    ds[0] = vx * c - vy * sn
-    ds[1] = vx * sn + vy * c
-    ds[2] = om
-    ds[3] = a0
-    ds[4] = a1
-    ds[5] = a2
+    """State derivative of one vehicle: ds = f(s, M) (arrays, in place). See :func:`f6`."""
+    r = f6(s[2], s[3], s[4], s[5], m[0], m[1], m[2], m[3], p)
+    for j in range(6):
+        ds[j] = r[j]
 
 
 @nb.njit(cache=True, error_model="numpy")
 def workspace():
-    """Scratch arrays for :func:`rk4_step`: (k1, k2, k3, k4, stage state, torques)."""
-    return (np.zeros(6), np.zeros(6), np.zeros(6), np.zeros(6), np.zeros(6), np.zeros(4))
+    """Scratch space for :func:`rk4_step` (kept for API stability; the step needs none)."""
+    return np.zeros(4)
 
 
 @nb.njit(cache=True, error_model="numpy")
 def is_stuck(s, m, p):
     """True if the vehicle is at rest (every wheel centre slower than v_eps) and the static
     resistances can hold it against the torques ``m`` (and the external force)."""
-    eps = p[IEPS]
-    vx = s[3]
-    vy = s[4]
-    om = s[5]
-    for i in range(4):
-        ux = vx - om * p[Y0 + i]
-        uy = vy + om * p[X0 + i]
-        if ux * ux + uy * uy >= eps * eps:
-            return False
+    if not _in_band(p, s[3], s[4], s[5]):
+        return False
     lo = -1e300
     hi = 1e300
     full = p[IRANK] > 0.5
@@ -184,12 +215,12 @@ def is_stuck(s, m, p):
 
 @nb.njit(cache=True, error_model="numpy")
 def rk4_step(s, t, dt, knot_t, knot_m, k, p, out, ws):
-    """One RK4 step of vehicle k from state s at time t (torques from the schedule at the
-    stage times); writes the new state to ``out`` and returns True if the vehicle was held
-    at rest (stuck) for this step. ``ws`` is a :func:`workspace`."""
-    k1, k2, k3, k4, tmp, m = ws
-    _torque_at(t, knot_t, knot_m, k, m)
-    if is_stuck(s, m, p):
+    """One RK4 step of vehicle k from state s (6,) at time t [s] (torques from the schedule
+    at the stage times); writes the new state to ``out`` and returns True if the vehicle was
+    held at rest (stuck) for this step. ``ws`` from :func:`workspace` (unused)."""
+    m0, m1, m2, m3 = _torques4(t, knot_t, knot_m, k)
+    ws[0], ws[1], ws[2], ws[3] = m0, m1, m2, m3
+    if is_stuck(s, ws, p):
         out[0] = s[0]
         out[1] = s[1]
         out[2] = s[2]
@@ -197,20 +228,20 @@ def rk4_step(s, t, dt, knot_t, knot_m, k, p, out, ws):
         out[4] = 0.0
         out[5] = 0.0
         return True
-    deriv(s, m, p, k1)
-    _torque_at(t + 0.5 * dt, knot_t, knot_m, k, m)
+    ps = s[2]
+    vx = s[3]
+    vy = s[4]
+    om = s[5]
+    h = 0.5 * dt
+    a = f6(ps, vx, vy, om, m0, m1, m2, m3, p)
+    m0, m1, m2, m3 = _torques4(t + h, knot_t, knot_m, k)
+    b = f6(ps + h * a[2], vx + h * a[3], vy + h * a[4], om + h * a[5], m0, m1, m2, m3, p)
+    c = f6(ps + h * b[2], vx + h * b[3], vy + h * b[4], om + h * b[5], m0, m1, m2, m3, p)
+    m0, m1, m2, m3 = _torques4(t + dt, knot_t, knot_m, k)
+    d = f6(ps + dt * c[2], vx + dt * c[3], vy + dt * c[4], om + dt * c[5], m0, m1, m2, m3, p)
+    w = dt / 6.0
     for j in range(6):
-        tmp[j] = s[j] + 0.5 * dt * k1[j]
-    deriv(tmp, m, p, k2)
-    for j in range(6):
-        tmp[j] = s[j] + 0.5 * dt * k2[j]
-    deriv(tmp, m, p, k3)
-    _torque_at(t + dt, knot_t, knot_m, k, m)
-    for j in range(6):
-        tmp[j] = s[j] + dt * k3[j]
-    deriv(tmp, m, p, k4)
-    for j in range(6):
-        out[j] = s[j] + dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        out[j] = s[j] + w * (a[j] + 2.0 * b[j] + 2.0 * c[j] + d[j])
     return False
 
 
@@ -221,14 +252,19 @@ def _run_one(k, state0, t0, dt, n_steps, record_every, knot_t, knot_m, params, o
     nxt = np.empty(6)
     ws = workspace()
     p = params[k]
-    out[0, k, :] = s
-    held = False
+    for j in range(6):
+        out[0, k, j] = s[j]
     rec = 1
+    count = 0
     for n in range(n_steps):
         held = rk4_step(s, t0 + n * dt, dt, knot_t, knot_m, k, p, nxt, ws)
-        s[:] = nxt
-        if (n + 1) % record_every == 0:
-            out[rec, k, :] = s
+        for j in range(6):
+            s[j] = nxt[j]
+        count += 1
+        if count == record_every:  # a counter, not n % record_every: no division per step
+            count = 0
+            for j in range(6):
+                out[rec, k, j] = s[j]
             stuck[rec - 1, k] = held
             rec += 1
 

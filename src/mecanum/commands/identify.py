@@ -1,0 +1,120 @@
+"""`mecanum identify`: floor experiments (paper section 2) -> coefficients with 95 % CIs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+
+def run_identify(
+    data: Path,
+    out: Path,
+    printed_sin: bool = False,
+    vehicle: str = "paper-table-1",
+    require_ci: bool = False,
+    plots: bool = True,
+    quiet: bool = False,
+) -> list:
+    """Validate ``data``, identify every coefficient, write the outputs into ``out``.
+
+    Nothing is written if the data are bad (all validation happens first; the output
+    directory is staged). Returns the list of :class:`mecanum.identify.Estimate`.
+    """
+    from ..identify import identify, load_trials, rich_table, surface_library, write_outputs
+    from ..vehicle import vehicle_preset
+
+    veh = vehicle_preset(vehicle)
+    trials = load_trials(data)
+    estimates = identify(trials, vehicle=veh, printed_form=printed_sin, require_ci=require_ci)
+    paths = write_outputs(estimates, out, trials=trials, plots=plots, vehicle=veh)
+    if not quiet:
+        from rich.console import Console
+
+        console = Console()
+        console.print(rich_table(estimates, title=f"Identified coefficients ({data.name})"))
+        if printed_sin:
+            console.print(
+                "note: rows 'coastdown-energy-printed-sin' use eq. 36 as printed (sin alpha);"
+                " the corrected form (cos alpha, erratum 5) is 'coastdown-energy'."
+            )
+        for note in surface_library(estimates)[1]:
+            console.print(f"note: {note}")
+        for p in paths.values():
+            console.print(f"wrote {p}")
+    return estimates
+
+
+def register(app: typer.Typer) -> None:
+    """Add the ``identify`` command to ``app``."""
+
+    @app.command("identify")
+    def identify_cmd(
+        data: Annotated[
+            Path,
+            typer.Argument(
+                help=(
+                    "Trials file (.csv or .toml), one row per trial: surface, method "
+                    "(tilt|tensile|breakaway|coastdown), direction (longitudinal|lateral for "
+                    "tilt/tensile), trial, angle_deg, force_N, load_N, height_m, "
+                    "slope_angle_deg, slope_distance_m, flat_distance_m, time_s; optional "
+                    "source and *_resolution_* columns."
+                )
+            ),
+        ],
+        out: Annotated[
+            Path,
+            typer.Option(
+                "--out",
+                help=(
+                    "Output directory: coefficients.csv, surfaces.toml (for "
+                    "`mecanum simulate --surfaces`), coastdown_comparison.csv, PNG figures."
+                ),
+            ),
+        ],
+        printed_sin: Annotated[
+            bool,
+            typer.Option(
+                "--printed-sin",
+                help=(
+                    "Also report eq. 36 as printed, with sin(alpha) (erratum 5), beside the "
+                    "corrected cos(alpha) form."
+                ),
+            ),
+        ] = False,
+        vehicle: Annotated[
+            str,
+            typer.Option(
+                "--vehicle",
+                help="Test vehicle preset (mass, wheel loads) for the coast-down fits.",
+            ),
+        ] = "paper-table-1",
+        require_ci: Annotated[
+            bool,
+            typer.Option(
+                "--require-ci",
+                help=(
+                    "Fail (exit 2) when a group has too few trials for a 95 % CI (n < 2, or "
+                    "n < 3 for coast-down) instead of reporting the estimate without CI."
+                ),
+            ),
+        ] = False,
+        no_plots: Annotated[
+            bool, typer.Option("--no-plots", help="Do not draw the PNG figures.")
+        ] = False,
+        quiet: Annotated[bool, typer.Option("--quiet", help="No terminal table.")] = False,
+    ) -> None:
+        """Identify adhesion (tilt eq. 31, tensile eq. 32) and rolling-resistance (F0, K:
+        breakaway, coast-down eqs. 34-36) coefficients, with 95 % confidence intervals that
+        combine the trial spread (Student t) and the instruments' resolution."""
+        # a UserInputError propagates: mecanum.cli.main prints it on one line, exit code 2
+        run_identify(
+            data,
+            out,
+            printed_sin=printed_sin,
+            vehicle=vehicle,
+            require_ci=require_ci,
+            plots=not no_plots,
+            quiet=quiet,
+        )
