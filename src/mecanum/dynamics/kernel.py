@@ -58,7 +58,7 @@ N_PARAMS = 85
 STATE_DIM = 6
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy")
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
 def _torques4(t, knot_t, knot_m, k):
     """Piecewise-linear torque schedule of vehicle k at time t (held outside the knots),
     as a 4-tuple [N m]."""
@@ -86,13 +86,13 @@ def _torques4(t, knot_t, knot_m, k):
     )
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", nogil=True)
 def _torque_at(t, knot_t, knot_m, k, out):
     """As :func:`_torques4`, written into ``out`` (4,)."""
     out[0], out[1], out[2], out[3] = _torques4(t, knot_t, knot_m, k)
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy")
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
 def _sign_and_resistance(p, i, v, af, atol, at_rest):
     """Resistance moment of wheel i [N m] at rolling speed v [m/s] (regularised Karnopp
     sign, see module docstring); ``af`` is its frictionless rolling acceleration and
@@ -105,17 +105,17 @@ def _sign_and_resistance(p, i, v, af, atol, at_rest):
     return p[P0 + i] * p[R0 + i] * (p[IK] * v + p[IF0] * sgn)
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy")
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
 def _free(p, i, bm0, bm1, bm2):
     return p[R0 + i] * (p[JW0 + 3 * i] * bm0 + p[JW0 + 3 * i + 1] * bm1 + p[JW0 + 3 * i + 2] * bm2)
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy")
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
 def _rate(p, i, vx, vy, om):
     return p[JW0 + 3 * i] * vx + p[JW0 + 3 * i + 1] * vy + p[JW0 + 3 * i + 2] * om
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy")
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
 def _in_band(p, vx, vy, om):
     """True if every wheel centre moves slower than the stiction band v_eps."""
     e2 = p[IEPS] * p[IEPS]
@@ -127,7 +127,7 @@ def _in_band(p, vx, vy, om):
     return True
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy")
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
 def _drive(p, m0, m1, m2, m3):
     """B M (3 components) and the tolerance below which a free acceleration counts as 0."""
     bm0 = p[B0] * m0 + p[B0 + 1] * m1 + p[B0 + 2] * m2 + p[B0 + 3] * m3
@@ -139,15 +139,15 @@ def _drive(p, m0, m1, m2, m3):
     return bm0, bm1, bm2, 1e-9 * amax + 1e-300
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy")
-def f6(psi, vx, vy, om, m0, m1, m2, m3, p):
-    """State derivative as a 6-tuple (X', Y', psi', vx', vy', omega') from scalars.
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+def f6_driven(psi, vx, vy, om, bm0, bm1, bm2, atol, p):
+    """State derivative as a 6-tuple (X', Y', psi', vx', vy', omega') from scalars, given
+    the drive term B M = (bm0, bm1, bm2) and its tolerance from :func:`_drive`.
 
-    The pose (X, Y) does not enter; torques m0..m3 [N m]; ``p`` one parameter row.
-    Scalars in, tuple out: no memory traffic, which makes the RK4 step ~2.5x faster than an
-    array-based right-hand side (our measurement).
+    The pose (X, Y) does not enter. Scalars in, tuple out: no memory traffic, and the drive
+    term is computed once per torque value rather than once per stage (together ~2.5x
+    faster than an array right-hand side; our measurement).
     """
-    bm0, bm1, bm2, atol = _drive(p, m0, m1, m2, m3)
     a0 = p[AE0] + om * (vy * p[CX0] - vx * p[CY0]) + bm0
     a1 = p[AE0 + 1] + om * (vy * p[CX0 + 1] - vx * p[CY0 + 1]) + bm1
     a2 = p[AE0 + 2] + om * (vy * p[CX0 + 2] - vx * p[CY0 + 2]) + bm2
@@ -163,7 +163,14 @@ def f6(psi, vx, vy, om, m0, m1, m2, m3, p):
     return vx * c - vy * sn, vx * sn + vy * c, om, a0, a1, a2
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+def f6(psi, vx, vy, om, m0, m1, m2, m3, p):
+    """State derivative as a 6-tuple from scalars and the four torques m0..m3 [N m]."""
+    bm0, bm1, bm2, atol = _drive(p, m0, m1, m2, m3)
+    return f6_driven(psi, vx, vy, om, bm0, bm1, bm2, atol, p)
+
+
+@nb.njit(cache=True, error_model="numpy", nogil=True)
 def wheel_terms(s, m, p, rates, mres):
     """Wheel rates [rad/s] and resistance moments [N m] of one vehicle (in place)."""
     bm0, bm1, bm2, atol = _drive(p, m[0], m[1], m[2], m[3])
@@ -175,21 +182,21 @@ def wheel_terms(s, m, p, rates, mres):
         mres[i] = _sign_and_resistance(p, i, p[R0 + i] * rate, af, atol, rest)
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", nogil=True)
 def deriv(s, m, p, ds):
     """State derivative of one vehicle: ds = f(s, M) (arrays, in place). See :func:`f6`."""
-    r = f6(s[2], s[3], s[4], s[5], m[0], m[1], m[2], m[3], p)
-    for j in range(6):
-        ds[j] = r[j]
+    ds[0], ds[1], ds[2], ds[3], ds[4], ds[5] = f6(
+        s[2], s[3], s[4], s[5], m[0], m[1], m[2], m[3], p
+    )
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", nogil=True)
 def workspace():
     """Scratch space for :func:`rk4_step` (kept for API stability; the step needs none)."""
     return np.zeros(4)
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", nogil=True)
 def is_stuck(s, m, p):
     """True if the vehicle is at rest (every wheel centre slower than v_eps) and the static
     resistances can hold it against the torques ``m`` (and the external force)."""
@@ -213,39 +220,50 @@ def is_stuck(s, m, p):
     return lo <= hi
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", nogil=True)
 def rk4_step(s, t, dt, knot_t, knot_m, k, p, out, ws):
     """One RK4 step of vehicle k from state s (6,) at time t [s] (torques from the schedule
     at the stage times); writes the new state to ``out`` and returns True if the vehicle was
-    held at rest (stuck) for this step. ``ws`` from :func:`workspace` (unused)."""
+    held at rest (stuck) for this step. ``ws`` from :func:`workspace` (scratch, 4 floats)."""
     m0, m1, m2, m3 = _torques4(t, knot_t, knot_m, k)
-    ws[0], ws[1], ws[2], ws[3] = m0, m1, m2, m3
-    if is_stuck(s, ws, p):
-        out[0] = s[0]
-        out[1] = s[1]
-        out[2] = s[2]
-        out[3] = 0.0
-        out[4] = 0.0
-        out[5] = 0.0
-        return True
     ps = s[2]
     vx = s[3]
     vy = s[4]
     om = s[5]
+    if _in_band(p, vx, vy, om):  # cheap test first; the balance test only near rest
+        ws[0], ws[1], ws[2], ws[3] = m0, m1, m2, m3
+        if is_stuck(s, ws, p):
+            out[0] = s[0]
+            out[1] = s[1]
+            out[2] = s[2]
+            out[3] = 0.0
+            out[4] = 0.0
+            out[5] = 0.0
+            return True
     h = 0.5 * dt
-    a = f6(ps, vx, vy, om, m0, m1, m2, m3, p)
-    m0, m1, m2, m3 = _torques4(t + h, knot_t, knot_m, k)
-    b = f6(ps + h * a[2], vx + h * a[3], vy + h * a[4], om + h * a[5], m0, m1, m2, m3, p)
-    c = f6(ps + h * b[2], vx + h * b[3], vy + h * b[4], om + h * b[5], m0, m1, m2, m3, p)
-    m0, m1, m2, m3 = _torques4(t + dt, knot_t, knot_m, k)
-    d = f6(ps + dt * c[2], vx + dt * c[3], vy + dt * c[4], om + dt * c[5], m0, m1, m2, m3, p)
+    d0, d1, d2, tol = _drive(p, m0, m1, m2, m3)
+    a = f6_driven(ps, vx, vy, om, d0, d1, d2, tol, p)
+    if knot_t.shape[0] > 1:  # time-varying torques: drive term at the mid and end times
+        m0, m1, m2, m3 = _torques4(t + h, knot_t, knot_m, k)
+        d0, d1, d2, tol = _drive(p, m0, m1, m2, m3)
+    b = f6_driven(ps + h * a[2], vx + h * a[3], vy + h * a[4], om + h * a[5], d0, d1, d2, tol, p)
+    c = f6_driven(ps + h * b[2], vx + h * b[3], vy + h * b[4], om + h * b[5], d0, d1, d2, tol, p)
+    if knot_t.shape[0] > 1:
+        m0, m1, m2, m3 = _torques4(t + dt, knot_t, knot_m, k)
+        d0, d1, d2, tol = _drive(p, m0, m1, m2, m3)
+    d = f6_driven(ps + dt * c[2], vx + dt * c[3], vy + dt * c[4], om + dt * c[5], d0, d1, d2, tol, p)
     w = dt / 6.0
-    for j in range(6):
-        out[j] = s[j] + w * (a[j] + 2.0 * b[j] + 2.0 * c[j] + d[j])
+    # written out: indexing the stage tuples with a loop variable costs ~2x the whole step
+    out[0] = s[0] + w * (a[0] + 2.0 * b[0] + 2.0 * c[0] + d[0])
+    out[1] = s[1] + w * (a[1] + 2.0 * b[1] + 2.0 * c[1] + d[1])
+    out[2] = ps + w * (a[2] + 2.0 * b[2] + 2.0 * c[2] + d[2])
+    out[3] = vx + w * (a[3] + 2.0 * b[3] + 2.0 * c[3] + d[3])
+    out[4] = vy + w * (a[4] + 2.0 * b[4] + 2.0 * c[4] + d[4])
+    out[5] = om + w * (a[5] + 2.0 * b[5] + 2.0 * c[5] + d[5])
     return False
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", nogil=True)
 def _run_one(k, state0, t0, dt, n_steps, record_every, knot_t, knot_m, params, out, stuck):
     k = np.int64(k)
     s = state0[k].copy()
@@ -269,7 +287,7 @@ def _run_one(k, state0, t0, dt, n_steps, record_every, knot_t, knot_m, params, o
             rec += 1
 
 
-@nb.njit(cache=True, parallel=True, error_model="numpy")
+@nb.njit(cache=True, parallel=True, error_model="numpy", nogil=True)
 def rk4_batch_parallel(state0, t0, dt, n_steps, record_every, knot_t, knot_m, params, out, stuck):
     """Integrate N vehicles (threads over vehicles). ``out`` has shape
     (n_steps // record_every + 1, N, 6); ``stuck[r, k]`` says whether the step that ended at
@@ -278,14 +296,14 @@ def rk4_batch_parallel(state0, t0, dt, n_steps, record_every, knot_t, knot_m, pa
         _run_one(k, state0, t0, dt, n_steps, record_every, knot_t, knot_m, params, out, stuck)
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", nogil=True)
 def rk4_batch_serial(state0, t0, dt, n_steps, record_every, knot_t, knot_m, params, out, stuck):
     """As :func:`rk4_batch_parallel`, on one thread (lower call overhead for small N)."""
     for k in range(state0.shape[0]):
         _run_one(k, state0, t0, dt, n_steps, record_every, knot_t, knot_m, params, out, stuck)
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", nogil=True)
 def outputs(states, torques, params_row, rates, mres, accel):
     """Wheel rates, resistance moments and body accelerations along a recorded trajectory
     of one vehicle (states (n, 6), torques (n, 4)); arrays written in place."""

@@ -1,0 +1,297 @@
+"""`mecanum study ...`: the roller-angle study, the errata comparison and distributed sweeps."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from ..errors import UserInputError
+
+_WORKERS_HELP = (
+    "Run on a Dask LocalCluster of N single-threaded workers started here (threads in this "
+    "process). Results are identical to the in-process run."
+)
+_SWEEP_WORKERS_HELP = _WORKERS_HELP + " Add --processes for separate worker processes."
+_SCHEDULER_HELP = "Run on an existing Dask scheduler, e.g. tcp://10.0.0.5:8786."
+
+
+def _progress(quiet: bool):
+    from contextlib import nullcontext
+
+    if quiet:
+        return nullcontext(None)
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    return Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TextColumn("{task.completed}/{task.total}"),
+        TimeElapsedColumn(),
+        transient=True,
+    )
+
+
+def _surfaces(names: list[str] | None, library: Path | None):
+    from ..studies.roller_angle import resolve_surfaces
+    from ..surface import load_surface_library
+
+    lib = load_surface_library(library) if library else None
+    return resolve_surfaces(names or ["concrete"], lib)
+
+
+def _check_out(out: Path) -> None:
+    if out.exists() and not out.is_dir():
+        raise UserInputError("--out", str(out), "a directory (this is a file)")
+
+
+def register(app: typer.Typer) -> None:
+    """Add the ``study`` sub-app (``roller-angle``, ``errata``, ``sweep``) to ``app``."""
+    study = typer.Typer(
+        name="study",
+        help=(
+            "Studies: the roller-angle study of the paper's section 3 (Figs. 5-7, traction, "
+            "lateral/yaw authority, efficiency), the printed model against the exact one "
+            "(errata), and chunked, resumable sweeps on Dask."
+        ),
+        no_args_is_help=True,
+    )
+
+    @study.command("roller-angle", short_help="Roller-angle study (paper section 3, Figs. 5-7).")
+    def roller_angle_cmd(
+        out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.")],
+        angles: Annotated[
+            str,
+            typer.Option(
+                help="Roller angles (deg): START:STOP:STEP (inclusive) or a list 40,45,50."
+            ),
+        ] = "30:60:5",
+        angle_set: Annotated[
+            Optional[list[str]],  # noqa: UP045 - typer needs Optional
+            typer.Option(
+                "--angle-set",
+                help="Per-wheel angles (deg) for wheels 1..4, e.g. 40,45,45,40 (exact model "
+                "only; repeatable).",
+            ),
+        ] = None,
+        surface: Annotated[
+            Optional[list[str]],  # noqa: UP045
+            typer.Option(help="Surface name (repeatable) or 'all'. Default: concrete."),
+        ] = None,
+        surfaces: Annotated[
+            Optional[Path],  # noqa: UP045
+            typer.Option(help="Surface library TOML (as written by `mecanum identify`)."),
+        ] = None,
+        model: Annotated[
+            Optional[list[str]],  # noqa: UP045
+            typer.Option(help="exact and/or paper (repeatable). Default: both."),
+        ] = None,
+        duration: Annotated[float, typer.Option(help="Run length (s) (paper: 25 s).")] = 25.0,
+        dt: Annotated[float, typer.Option(help="RK4 step (s).")] = 0.001,
+        speed: Annotated[
+            float, typer.Option(help="Common cruising speed of the efficiency table (m/s).")
+        ] = 0.5,
+        workers: Annotated[
+            Optional[int], typer.Option(help=_WORKERS_HELP)  # noqa: UP045
+        ] = None,
+        scheduler: Annotated[
+            Optional[str], typer.Option(help=_SCHEDULER_HELP)  # noqa: UP045
+        ] = None,
+        quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress or table.")] = False,
+    ) -> None:
+        """Run the paper's case (M1..M4 = 0.1 N m from rest) for every roller angle,
+        surface and model in one batch and write OUT/roller_angle_summary.csv (steady
+        speed, time to 2/3 of it with the closed form tau ln 3, energy, adhesion use),
+        traction.csv, lateral_yaw.csv, efficiency.csv (energy per metre for forward,
+        lateral and diagonal travel at --speed), speed_vs_time.csv, the figures
+        fig5_vx_vy.png, fig6_speed_40_45.png, fig7_time_to_two_thirds.png, lateral_yaw.png,
+        efficiency.png, traction.png and study.json."""
+        from ..studies.roller_angle import (
+            parse_angle_set_deg,
+            parse_angles_deg,
+            run_roller_angle_study,
+        )
+        from ..studies.sweep import check_workers
+
+        sets: list = list(parse_angles_deg(angles)) if angles else []
+        sets += [parse_angle_set_deg(s) for s in angle_set or []]
+        models = tuple(model or ("exact", "paper"))
+        for m in models:
+            if m not in ("exact", "paper"):
+                raise UserInputError("--model", m, "exact or paper")
+        check_workers(workers)
+        surfs = _surfaces(surface, surfaces)
+        _check_out(out)
+        with _progress(quiet) as prog:
+            res = run_roller_angle_study(
+                sets,
+                surfs,
+                out,
+                models=models,
+                duration_s=duration,
+                dt_s=dt,
+                workers=workers,
+                scheduler=scheduler,
+                progress=prog,
+                efficiency_speed_m_s=speed,
+            )
+        if not quiet:
+            _print_study(res)
+
+    @study.command("errata", short_help="The paper's printed model against the exact one.")
+    def errata_cmd(
+        out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.")],
+        surface: Annotated[str, typer.Option(help="Surface name.")] = "concrete",
+        surfaces: Annotated[
+            Optional[Path],  # noqa: UP045
+            typer.Option(help="Surface library TOML."),
+        ] = None,
+        angles: Annotated[
+            str, typer.Option(help="Roller angles (deg) of the tables (START:STOP:STEP or list).")
+        ] = "30:60:5",
+        dt: Annotated[float, typer.Option(help="RK4 step (s).")] = 0.001,
+        quiet: Annotated[
+            bool, typer.Option("--quiet", "-q", help="No progress or summary.")
+        ] = False,
+    ) -> None:
+        """Take each erratum of the printed model in turn (delta-dependent inertia, yaw
+        lever, torque patterns, missing Coriolis coupling, coast-down sin/cos, yaw-inertia
+        cos^2, literal -4Mc) and write OUT/erratumN.csv, PNG figures, errata.md,
+        errata.html and errata.json."""
+        from ..studies.errata import run_errata
+        from ..studies.roller_angle import parse_angles_deg
+
+        a = parse_angles_deg(angles)
+        surf = _surfaces([surface], surfaces)[0]
+        _check_out(out)
+        with _progress(quiet) as prog:
+            res = run_errata(out, None, surf, a, dt, prog)
+        if not quiet:
+            for r in res.results:
+                typer.echo(f"erratum {r.number}: {r.title}")
+            typer.echo(f"wrote {len(res.files)} files to {out}")
+
+    @study.command("sweep", short_help="Monte Carlo or grid sweep, chunked, resumable, Dask.")
+    def sweep_cmd(
+        out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.")],
+        kind: Annotated[
+            str,
+            typer.Option(help="monte-carlo (K, F0 ~ normal) or grid (angle x surface x torque)."),
+        ] = "monte-carlo",
+        samples: Annotated[int, typer.Option(help="Monte Carlo draws.")] = 256,
+        k_std: Annotated[
+            float, typer.Option("--k-std", help="Standard error of K (s/m) (Monte Carlo).")
+        ] = 0.002,
+        f0_std: Annotated[
+            float, typer.Option("--f0-std", help="Standard error of F0 (-) (Monte Carlo).")
+        ] = 0.005,
+        seed: Annotated[int, typer.Option(help="Root seed (chunk seeds derive from it).")] = 0,
+        chunk_size: Annotated[int, typer.Option(help="Cases per chunk / task.")] = 32,
+        angles: Annotated[
+            str, typer.Option(help="Roller angles (deg) (grid: all; Monte Carlo: the first).")
+        ] = "45",
+        surface: Annotated[
+            Optional[list[str]],  # noqa: UP045
+            typer.Option(help="Surfaces (grid: all; Monte Carlo: the first). Default concrete."),
+        ] = None,
+        surfaces: Annotated[
+            Optional[Path],  # noqa: UP045
+            typer.Option(help="Surface library TOML."),
+        ] = None,
+        torques: Annotated[
+            str, typer.Option(help="Equal wheel torques (N m), list (grid: all; MC: the first).")
+        ] = "0.1",
+        duration: Annotated[float, typer.Option(help="Run length (s).")] = 25.0,
+        dt: Annotated[float, typer.Option(help="RK4 step (s).")] = 0.001,
+        model: Annotated[str, typer.Option(help="exact or paper.")] = "exact",
+        workers: Annotated[
+            Optional[int], typer.Option(help=_SWEEP_WORKERS_HELP)  # noqa: UP045
+        ] = None,
+        scheduler: Annotated[
+            Optional[str], typer.Option(help=_SCHEDULER_HELP)  # noqa: UP045
+        ] = None,
+        processes: Annotated[
+            bool, typer.Option(help="LocalCluster workers as processes (default: threads).")
+        ] = False,
+        restart: Annotated[
+            bool, typer.Option(help="Discard the chunks of a different sweep in OUT.")
+        ] = False,
+        quiet: Annotated[
+            bool, typer.Option("--quiet", "-q", help="No progress or summary.")
+        ] = False,
+    ) -> None:
+        """Run a sweep of the paper's straight run (equal torques from rest) into OUT:
+        chunks in OUT/chunks/, OUT/manifest.json, and when all chunks are done
+        OUT/sweep_results.csv and OUT/sweep_summary.json. Re-running the same command
+        resumes an interrupted sweep from the chunks already written; the result is the
+        same for the same seed whatever --workers / --scheduler."""
+        from ..studies.roller_angle import parse_angles_deg
+        from ..studies.sweep import SweepSpec, check_workers, run_sweep
+
+        a = parse_angles_deg(angles)
+        tq = []
+        for tok in torques.split(","):
+            try:
+                tq.append(float(tok))
+            except ValueError:
+                raise UserInputError("--torques", torques, "a list of numbers (N m)") from None
+        check_workers(workers)
+        surfs = _surfaces(surface, surfaces)
+        spec = SweepSpec(
+            kind=kind,
+            surfaces=tuple(surfs),
+            angles_deg=a,
+            torques_Nm=tuple(tq),
+            n_samples=samples,
+            K_std_s_per_m=k_std,
+            F0_std=f0_std,
+            seed=seed,
+            chunk_size=chunk_size,
+            duration_s=duration,
+            dt_s=dt,
+            model=model,
+        )
+        from ..simulate import _validate_run
+
+        _validate_run(duration, dt, 1)
+        _check_out(out)
+        with _progress(quiet) as prog:
+            res = run_sweep(spec, out, workers, scheduler, prog, restart, processes)
+        if not quiet:
+            s = res.summary
+            typer.echo(
+                f"{s['n_cases']} cases ({res.chunks_computed} chunks computed, "
+                f"{res.chunks_reused} reused) -> {res.files['results']}"
+            )
+            for c in ("v_final_m_s", "time_to_two_thirds_s"):
+                if c in s:
+                    q = s[c]
+                    typer.echo(
+                        f"  {c}: mean {q['mean']:.6g}, std {q['std']:.3g}, "
+                        f"5-95 % [{q['q05']:.6g}, {q['q95']:.6g}]"
+                    )
+
+    app.add_typer(study, name="study")
+
+
+def _print_study(res) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    df = res.tables["summary"]
+    table = Table(title="mecanum study roller-angle: paper case (M_i = 0.1 N m)")
+    for c in ("case", "surface", "model", "v*", "t_2/3 sim", "t_2/3 closed", "max adhesion"):
+        table.add_column(c, justify="right")
+    for r in df.itertuples(index=False):
+        table.add_row(
+            str(r.case),
+            r.surface,
+            r.model,
+            f"{r.v_star_m_s:.4f}",
+            f"{r.t_two_thirds_s:.3f}",
+            f"{r.t_two_thirds_closed_s:.3f}",
+            f"{r.max_adhesion_use:.3f}",
+        )
+    Console().print(table)
+    Console().print(f"wrote {len(res.files)} files to {res.out_dir}")

@@ -1,0 +1,270 @@
+"""Figures of the roller-angle study (paper section 3, Figs. 5-7) and of the errata.
+
+Every function returns a matplotlib Figure (or None when there is nothing to draw); save
+it with :func:`mecanum.plots.save`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+
+_LS = {"exact": "-", "paper": "--"}
+
+
+def _equal(recs: Sequence[dict[str, Any]], surface: str) -> list[dict[str, Any]]:
+    return [r for r in recs if r["surface"] == surface and r["equal_angles"]]
+
+
+def fig5_vx_vy(recs: Sequence[dict[str, Any]], surface: str) -> Figure | None:
+    """vx and vy [m/s] vs time [s] under M_i = 0.1 N m, one curve per roller angle, exact
+    (solid) and printed (dashed) model: the paper's Fig. 5 (section 3)."""
+    sel = [r for r in recs if r["surface"] == surface]
+    if not sel:
+        return None
+    fig, axs = plt.subplots(2, 1, figsize=(7.5, 6), sharex=True)
+    labels = sorted({r["label"] for r in sel}, key=lambda s: [float(x) for x in s.split(",")])
+    colours = {lab: plt.cm.viridis(i / max(1, len(labels) - 1)) for i, lab in enumerate(labels)}
+    for r in sel:
+        kw = dict(color=colours[r["label"]], ls=_LS[r["model"]], lw=1.2)
+        axs[0].plot(r["t"], r["twist"][:, 0], label=f"{r['model']}, delta = {r['label']} deg", **kw)
+        axs[1].plot(r["t"], r["twist"][:, 1], **kw)
+    axs[0].set_ylabel("$V_x$ [m/s]")
+    axs[1].set_ylabel("$V_y$ [m/s]")
+    axs[1].set_xlabel("time t [s]")
+    axs[0].set_title(f"Fig. 5 - V_x, V_y in longitudinal translation, M_i = 0.1 N m ({surface})")
+    for a in axs:
+        a.grid(True, alpha=0.3)
+    axs[0].legend(fontsize=6, ncol=2)
+    return fig
+
+
+def fig6_speed(
+    recs: Sequence[dict[str, Any]], surface: str, angles: Sequence[float] = (40.0, 45.0)
+) -> Figure | None:
+    """Speed [m/s] vs time [s] at 40 and 45 deg (or the nearest angles run), both models,
+    with the paper's 1.17 m/s and 0.78 m/s (section 3): the paper's Fig. 6."""
+    sel = _equal(recs, surface)
+    if not sel:
+        return None
+    have = sorted({r["angles_deg"][0] for r in sel})
+    pick = sorted({min(have, key=lambda h: abs(h - a)) for a in angles})
+    fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    for j, a in enumerate(pick):
+        for r in sel:
+            if abs(r["angles_deg"][0] - a) < 1e-9:
+                sp = np.hypot(r["twist"][:, 0], r["twist"][:, 1])
+                ax.plot(
+                    r["t"], sp, color=f"C{j}", ls=_LS[r["model"]], label=f"{r['model']}, {a:g} deg"
+                )
+    ax.axhline(1.17, color="0.4", lw=0.8, ls=":", label="paper: 1.17 m/s steady")
+    ax.axhline(0.78, color="0.6", lw=0.8, ls="-.", label="paper: 0.78 m/s = 2/3")
+    ax.set_xlabel("time t [s]")
+    ax.set_ylabel("speed [m/s]")
+    ax.set_title(f"Fig. 6 - vehicle speed when changing the roller angle ({surface})")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    return fig
+
+
+def fig7_time_to_two_thirds(summary: pd.DataFrame) -> Figure | None:
+    """Time to 2/3 of the steady speed [s] vs roller angle [deg]: simulated (markers) and
+    closed form (lines, tau ln 3), both models: the paper's Fig. 7."""
+    df = summary[
+        (summary.delta_1_deg == summary.delta_4_deg) & (summary.delta_1_deg == summary.delta_2_deg)
+    ]
+    if df.empty:
+        return None
+    fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    for j, (surf, g) in enumerate(df.groupby("surface", sort=False)):
+        for model, gm in g.groupby("model", sort=False):
+            gm = gm.sort_values("delta_1_deg")
+            ax.plot(
+                gm.delta_1_deg,
+                gm.t_two_thirds_closed_s,
+                color=f"C{j}",
+                ls=_LS[model],
+                lw=1,
+                label=f"{model} closed form ({surf})",
+            )
+            ax.plot(
+                gm.delta_1_deg,
+                gm.t_two_thirds_s,
+                "o" if model == "exact" else "s",
+                color=f"C{j}",
+                mfc="none",
+                label=f"{model} simulated ({surf})",
+            )
+    ax.set_xlabel("roller angle delta [deg]")
+    ax.set_ylabel("time to 2/3 of steady speed [s]")
+    ax.set_title("Fig. 7 - acceleration time when changing the roller angle")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7)
+    return fig
+
+
+def lateral_yaw(lat: pd.DataFrame, surface: str) -> Figure | None:
+    """Initial lateral [m/s^2] and yaw [rad/s^2] acceleration (drive only, |M_i| = 0.1 N m)
+    vs roller angle [deg] under the kinematic lateral and yaw patterns and the printed
+    pattern, both models."""
+    df = lat[(lat.surface == surface) & lat.case.map(lambda c: "," not in str(c))]
+    if df.empty:
+        return None
+    df = df.assign(angle=df.case.astype(float))
+    fig, axs = plt.subplots(1, 2, figsize=(11, 4.2))
+    for j, pat in enumerate(("lateral", "yaw", "printed")):
+        for model, g in df[df.pattern == pat].groupby("model", sort=False):
+            g = g.sort_values("angle")
+            axs[0].plot(
+                g.angle, g.ay_drive_m_s2, color=f"C{j}", ls=_LS[model], label=f"{pat}, {model}"
+            )
+            axs[1].plot(
+                g.angle, g.alpha_drive_rad_s2, color=f"C{j}", ls=_LS[model], label=f"{pat}, {model}"
+            )
+    axs[0].set_ylabel("lateral acceleration $a_y$ [m/s$^2$]")
+    axs[1].set_ylabel(r"yaw acceleration $\ddot\psi$ [rad/s$^2$]")
+    for a in axs:
+        a.set_xlabel("roller angle delta [deg]")
+        a.grid(True, alpha=0.3)
+        a.legend(fontsize=7)
+    fig.suptitle(
+        "Lateral and yaw authority of |M_i| = 0.1 N m (exact a_y ~ tan d; printed ~ cot d/(A+D))"
+    )
+    return fig
+
+
+def efficiency(eff: pd.DataFrame) -> Figure | None:
+    """Energy per metre [J/m] at the common speed vs roller angle [deg], forward / lateral /
+    diagonal, one curve per surface, exact (solid) and printed (dashed) model."""
+    df = eff[eff.case.map(lambda c: "," not in str(c))]
+    if df.empty:
+        return None
+    df = df.assign(angle=df.case.astype(float))
+    dirs = list(dict.fromkeys(df.direction))
+    fig, axs = plt.subplots(1, len(dirs), figsize=(4.2 * len(dirs), 4.2), sharey=True)
+    axs = np.atleast_1d(axs)
+    surfs = list(dict.fromkeys(df.surface))
+    for a, d in zip(axs, dirs):
+        for j, s in enumerate(surfs):
+            for model, g in df[(df.direction == d) & (df.surface == s)].groupby(
+                "model", sort=False
+            ):
+                g = g.sort_values("angle")
+                a.plot(
+                    g.angle,
+                    g.energy_per_metre_J_m,
+                    color=f"C{j}",
+                    ls=_LS[model],
+                    label=f"{s}, {model}",
+                )
+        a.set_title(d)
+        a.set_xlabel("roller angle delta [deg]")
+        a.grid(True, alpha=0.3)
+    axs[0].set_ylabel("motor energy per metre [J/m]")
+    axs[-1].legend(fontsize=7)
+    v = float(df.speed_m_s.iloc[0])
+    fig.suptitle(f"Energy per metre at {v:g} m/s (steady state, minimum-norm torques)")
+    return fig
+
+
+def efficiency_heatmap(eff: pd.DataFrame, model: str = "exact") -> Figure | None:
+    """Heat map of the energy per metre [J/m] at the common speed, surface x roller angle
+    [deg], one panel per travel direction, for one model."""
+    df = eff[(eff.model == model) & eff.case.map(lambda c: "," not in str(c))]
+    if df.empty:
+        return None
+    df = df.assign(angle=df.case.astype(float))
+    dirs = list(dict.fromkeys(df.direction))
+    surfs = list(dict.fromkeys(df.surface))
+    angles = sorted(set(df.angle))
+    fig, axs = plt.subplots(1, len(dirs), figsize=(4.4 * len(dirs), 0.5 * len(surfs) + 2.4))
+    axs = np.atleast_1d(axs)
+    vmax = float(np.nanmax(df.energy_per_metre_J_m))
+    for a, d in zip(axs, dirs):
+        grid = np.full((len(surfs), len(angles)), np.nan)
+        for row in df[df.direction == d].itertuples():
+            grid[surfs.index(row.surface), angles.index(row.angle)] = row.energy_per_metre_J_m
+        im = a.imshow(grid, aspect="auto", origin="lower", vmin=0.0, vmax=vmax, cmap="viridis")
+        a.set_xticks(range(len(angles)), [f"{x:g}" for x in angles])
+        a.set_yticks(range(len(surfs)), surfs if a is axs[0] else [""] * len(surfs))
+        a.set_xlabel("roller angle delta [deg]")
+        a.set_title(d)
+        for i in range(len(surfs)):
+            for j in range(len(angles)):
+                if np.isfinite(grid[i, j]):
+                    a.text(j, i, f"{grid[i, j]:.1f}", ha="center", va="center", fontsize=7,
+                           color="w" if grid[i, j] < 0.6 * vmax else "k")  # fmt: skip
+    fig.colorbar(im, ax=list(axs), label="motor energy per metre [J/m]")
+    v = float(df.speed_m_s.iloc[0])
+    fig.suptitle(f"Energy per metre at {v:g} m/s, {model} model (surface x roller angle)")
+    return fig
+
+
+def traction(summary: pd.DataFrame, traction_df: pd.DataFrame) -> Figure | None:
+    """Largest adhesion use (demanded contact force / adhesion limit) at the start of the
+    paper's case vs roller angle [deg], per surface and model."""
+    df = traction_df[traction_df.case.map(lambda c: "," not in str(c))]
+    if df.empty:
+        return None
+    g = df.groupby(["case", "surface", "model"], sort=False).adhesion_use_start.max().reset_index()
+    g["angle"] = g.case.astype(float)
+    fig, ax = plt.subplots(figsize=(7.5, 4.2))
+    for j, s in enumerate(dict.fromkeys(g.surface)):
+        for model, gm in g[g.surface == s].groupby("model", sort=False):
+            gm = gm.sort_values("angle")
+            ax.plot(
+                gm.angle,
+                gm.adhesion_use_start,
+                color=f"C{j}",
+                ls=_LS[model],
+                marker=".",
+                label=f"{s}, {model}",
+            )
+    ax.axhline(1.0, color="k", lw=0.8, ls=":", label="adhesion limit")
+    ax.set_xlabel("roller angle delta [deg]")
+    ax.set_ylabel("max adhesion use at start [-]")
+    ax.set_title("Traction demanded at the start, M_i = 0.1 N m (section 3 case)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7)
+    return fig
+
+
+# ---- errata ---------------------------------------------------------------------------
+def lines(
+    x: np.ndarray,
+    ys: dict[str, np.ndarray],
+    xlabel: str,
+    ylabel: str,
+    title: str,
+    styles: dict[str, str] | None = None,
+) -> Figure:
+    """A family of curves y(x) (labels -> arrays) with labelled axes."""
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    for name, y in ys.items():
+        ax.plot(x, y, (styles or {}).get(name, "-"), label=name)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    return fig
+
+
+def paths(trajs: dict[str, Any], title: str) -> Figure:
+    """Paths X vs Y [m] of several trajectories (labels -> Trajectory)."""
+    fig, ax = plt.subplots(figsize=(6.5, 5))
+    for name, tr in trajs.items():
+        ax.plot(tr.X, tr.Y, label=name)
+        ax.plot(tr.X[-1], tr.Y[-1], "s", color=ax.lines[-1].get_color())
+    ax.set_xlabel("X [m]")
+    ax.set_ylabel("Y [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    return fig
