@@ -165,6 +165,7 @@ class Trajectory:
         speed = self.speed
         t = self.t
         steady = steady_value(t, speed)
+        reached = steady is not None and abs(speed[-1] - steady) <= 0.01 * steady
         t23 = time_to_fraction(t, speed, steady, 2.0 / 3.0) if steady is not None else None
         om_steady = steady_value(t, np.abs(self.omega))
         e_motor = float(self.cumulative(self.motor_power)[-1])
@@ -176,6 +177,8 @@ class Trajectory:
             "duration_s": float(t[-1] - t[0]),
             "dt_s": self.dt_s,
             "steady_speed_m_s": steady,
+            "steady_speed_reached": reached,
+            "final_speed_m_s": float(speed[-1]),
             "time_to_two_thirds_steady_s": t23,
             "steady_yaw_rate_rad_s": om_steady,
             "max_speed_m_s": float(np.max(speed)),
@@ -204,14 +207,28 @@ class Trajectory:
 
 
 def steady_value(t: np.ndarray, y: np.ndarray, window: float = 0.1, tol: float = 5e-3):
-    """Final value of ``y`` if it has settled: over the last ``window`` fraction of the run
-    it changes by at most ``tol`` (relative, our choice: 0.5 %). Otherwise None."""
-    if t.size < 3 or y[-1] <= 1e-9:
+    """Steady value of a signal that settles exponentially, or None if it does not settle.
+
+    Aitken's delta-squared extrapolation through three samples a ``window`` fraction of the
+    run apart at its end, v* = (y1 y3 - y2^2) / (y1 + y3 - 2 y2): exact for
+    y = v* - A exp(-t / tau), so the steady speed is found even when the run stops short of
+    it (the paper's 25 s case reaches 99.7 %). Used when the tail is monotone and
+    contracting; a tail that changes by less than ``tol`` (relative, our choice 0.5 %) is
+    steady as it is. Otherwise None.
+    """
+    if t.size < 5 or not np.isfinite(y[-1]) or abs(y[-1]) <= 1e-9:
         return None
-    t_start = t[-1] - window * (t[-1] - t[0])
-    seg = y[t >= t_start]
-    if np.ptp(seg) <= tol * abs(y[-1]):
-        return float(y[-1])
+    span = t[-1] - t[0]
+    idx = [int(np.searchsorted(t, t[-1] - k * window * span)) for k in (2, 1, 0)]
+    y1, y2, y3 = (float(y[min(i, y.size - 1)]) for i in idx)
+    d1, d2 = y2 - y1, y3 - y2
+    if abs(d2) <= 1e-12 * abs(y3):
+        return y3
+    ratio = d2 / d1 if d1 != 0 else np.inf
+    if 0.0 < ratio < 0.9:  # monotone, contracting tail: extrapolate
+        return float(y3 + d2 * ratio / (1.0 - ratio))
+    if abs(d2) <= tol * abs(y3) and abs(d1) <= tol * abs(y3):
+        return y3
     return None
 
 

@@ -1,0 +1,83 @@
+"""Benchmark: the paper's Fig. 13 closed loop (20 s sinusoid, dt 1 ms, control period 10 ms).
+
+Measures, in the same run and after warm-up (compilation excluded):
+
+* the fully compiled loop (``CompiledRun.run``: fuzzy inference + projection + RK4 in one numba
+  function), fuzzy and PID;
+* the same loop through ``mecanum.simulate.simulate()`` with the controller as a callable
+  drive (the baseline: one Python call and one kernel call per control period);
+* the whole ``track()`` (compiled loop + derived signals + metrics).
+
+Target: <= 50 ms wall for the compiled 20 s run. Prints a table and merges
+``{"tracking": {...}}`` into ``bench/results.json``.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import statistics
+import time
+from pathlib import Path
+
+from mecanum import paper_table_1, surface_preset
+from mecanum.control import trajectories as T
+from mecanum.io import atomic_write_json
+from mecanum.tracking import CompiledRun, TrackingController, track
+
+RESULTS = Path(__file__).resolve().parent / "results.json"
+
+
+def _time(fn, repeat: int) -> list[float]:
+    out = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        out.append(time.perf_counter() - t0)
+    return out
+
+
+def main() -> dict:
+    veh = paper_table_1()
+    surf = surface_preset("concrete")
+    path = T.sinusoid(0.5, 5.0, 40.0)
+    duration, dt = 20.0, 1e-3
+    res: dict = {
+        "case": "paper Fig. 13: sinusoid A 0.5 m, lambda 5 m, 20 s, dt 1 ms, control 10 ms",
+        "python": platform.python_version(),
+        "machine": platform.machine(),
+    }
+    timings: dict[str, float] = {}
+    for kind in ("fuzzy", "pid"):
+        ctrl = TrackingController(kind=kind)
+        run = CompiledRun(veh, surf, path, ctrl, duration, dt)
+        run.run()  # warm-up (compile / load cache)
+        t = _time(run.run, 20)
+        timings[f"compiled_loop_{kind}_ms"] = 1e3 * min(t)
+        timings[f"compiled_loop_{kind}_median_ms"] = 1e3 * statistics.median(t)
+        track(veh, surf, path, ctrl, duration, dt, engine="simulate")  # warm-up
+        t = _time(lambda c=ctrl: track(veh, surf, path, c, duration, dt, engine="simulate"), 3)
+        timings[f"simulate_callable_{kind}_ms"] = 1e3 * min(t)
+        t = _time(lambda c=ctrl: track(veh, surf, path, c, duration, dt), 5)
+        timings[f"track_total_{kind}_ms"] = 1e3 * min(t)
+    res["timings"] = timings
+    res["speedup_compiled_vs_simulate_callable_fuzzy"] = (
+        timings["simulate_callable_fuzzy_ms"] / timings["compiled_loop_fuzzy_ms"]
+    )
+    res["target_ms"] = 50.0
+    res["meets_target"] = timings["compiled_loop_fuzzy_ms"] <= 50.0
+    print(f"{'path':45s} {'best [ms]':>10s}")
+    for k, v in timings.items():
+        print(f"{k:45s} {v:10.2f}")
+    print(
+        f"speed-up compiled vs simulate() callable (fuzzy): "
+        f"{res['speedup_compiled_vs_simulate_callable_fuzzy']:.1f}x"
+    )
+    data = json.loads(RESULTS.read_text()) if RESULTS.exists() else {}
+    data["tracking"] = res
+    atomic_write_json(RESULTS, data)
+    return res
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,57 @@
+"""`mecanum reproduce`: the paper's whole study in one command."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+
+def register(app: typer.Typer) -> None:
+    """Add the ``reproduce`` command to ``app``."""
+
+    @app.command("reproduce", short_help="Regenerate the paper's whole study and report.html.")
+    def reproduce_cmd(
+        out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.")],
+        quick: Annotated[
+            bool, typer.Option(help="Reduced setting (3 roller angles, 2 floors) for CI.")
+        ] = False,
+        workers: Annotated[
+            Optional[int],  # noqa: UP045 - typer needs Optional here
+            typer.Option(help="Run the roller-angle batch on a local Dask cluster of N workers."),
+        ] = None,
+        scheduler: Annotated[
+            Optional[str],  # noqa: UP045
+            typer.Option(help="Address of an existing Dask scheduler to run the batch on."),
+        ] = None,
+    ) -> None:
+        """Run everything the paper describes, in order: Table 1 (vehicle), Tables 2-4
+        (adhesion from the shipped data), Tables 5-6 (rolling coefficients from synthetic
+        coast-down data), Figs. 5-7 (roller-angle study, exact and printed models), Figs.
+        9-12 (fuzzy sets, control surface), Fig. 13 (sinusoid tracking, fuzzy vs PID) and the
+        errata of the printed equations. Writes every figure (PNG), every table (CSV) and one
+        self-contained OUT/report.html that opens from disk with no network."""
+        from rich.console import Console
+        from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+        from ..studies.reproduce import check_out_dir, reproduce
+
+        check_out_dir(out)
+        console = Console(stderr=True)
+        steps = 8
+        with Progress(
+            TextColumn("[bold]{task.description}"), BarColumn(), TimeElapsedColumn(),
+            console=console, transient=False,
+        ) as bar:
+            task = bar.add_task("starting", total=steps)
+
+            def progress(label: str) -> None:
+                bar.update(task, description=label, advance=0 if label == "report" else 1)
+
+            res = reproduce(out, quick=quick, progress=progress, workers=workers,
+                            scheduler=scheduler)
+            bar.update(task, completed=steps, description="done")
+        t = res.timings_s.get("total", 0.0)
+        console.print(f"wrote {len(res.files)} files to {out} in {t:.1f} s; open "
+                      f"{out / 'report.html'}")

@@ -1,0 +1,101 @@
+"""One self-contained HTML report: figures embedded (base64 PNG), tables inline, no network.
+
+The report opens from disk in any browser: no script, no stylesheet or font from
+elsewhere, every image a ``data:`` URI.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pandas as pd
+
+_CSS = """
+body { font-family: system-ui, -apple-system, Segoe UI, Helvetica, Arial, sans-serif;
+       max-width: 1100px; margin: 2em auto; padding: 0 1em; color: #222; line-height: 1.45; }
+h1 { border-bottom: 2px solid #444; padding-bottom: .2em; }
+h2 { margin-top: 2em; border-bottom: 1px solid #bbb; }
+table { border-collapse: collapse; margin: .8em 0; font-size: .9em; }
+th, td { border: 1px solid #ccc; padding: .25em .6em; text-align: right; }
+th { background: #f0f0f0; } td.text, th.text { text-align: left; }
+figure { margin: 1em 0; } figure img { max-width: 100%; border: 1px solid #ddd; }
+figcaption { font-size: .9em; color: #555; }
+.note { background: #fff8e0; border-left: 4px solid #e0b000; padding: .5em 1em; }
+.missing { background: #fdecea; border-left: 4px solid #c0392b; padding: .5em 1em; }
+code, pre { background: #f6f6f6; padding: .1em .3em; }
+nav ul { columns: 2; }
+"""
+
+
+@dataclass
+class Section:
+    """A report section: heading, paragraphs/HTML fragments, tables, figures."""
+
+    title: str
+    anchor: str
+    blocks: list[str] = field(default_factory=list)
+
+    def text(self, paragraph: str, css_class: str | None = None) -> None:
+        """A paragraph of plain text (escaped)."""
+        cls = f' class="{css_class}"' if css_class else ""
+        self.blocks.append(f"<p{cls}>{html.escape(paragraph)}</p>")
+
+    def raw(self, fragment: str) -> None:
+        """An HTML fragment produced by this package (trusted)."""
+        self.blocks.append(fragment)
+
+    def table(self, df: pd.DataFrame, caption: str, table_id: str, digits: int = 5) -> None:
+        """A DataFrame as an HTML table with a caption and an id (for tests and links)."""
+        body = df.to_html(
+            index=False, border=0, na_rep="-", float_format=lambda x: f"{x:.{digits}g}",
+            table_id=table_id, classes="data",
+        )
+        self.blocks.append(f"<h3>{html.escape(caption)}</h3>\n{body}")
+
+    def figure(self, png: Path, caption: str) -> None:
+        """A PNG file embedded as a data URI, with a caption."""
+        data = base64.b64encode(Path(png).read_bytes()).decode("ascii")
+        self.blocks.append(
+            f'<figure><img src="data:image/png;base64,{data}" alt="{html.escape(caption)}"'
+            f' data-file="{html.escape(Path(png).name)}">'
+            f"<figcaption>{html.escape(caption)}</figcaption></figure>"
+        )
+
+
+@dataclass
+class Report:
+    """An HTML report made of sections."""
+
+    title: str
+    sections: list[Section] = field(default_factory=list)
+    preamble: list[str] = field(default_factory=list)
+
+    def section(self, title: str, anchor: str) -> Section:
+        """Add and return a new section."""
+        s = Section(title, anchor)
+        self.sections.append(s)
+        return s
+
+    def to_html(self) -> str:
+        """The whole document as one string."""
+        toc = "".join(
+            f'<li><a href="#{s.anchor}">{html.escape(s.title)}</a></li>' for s in self.sections
+        )
+        parts = [
+            "<!DOCTYPE html>",
+            '<html lang="en"><head><meta charset="utf-8">',
+            f"<title>{html.escape(self.title)}</title>",
+            f"<style>{_CSS}</style></head><body>",
+            f"<h1>{html.escape(self.title)}</h1>",
+            *self.preamble,
+            f"<nav><h2>Contents</h2><ul>{toc}</ul></nav>",
+        ]
+        for s in self.sections:
+            parts.append(f'<section id="{s.anchor}"><h2>{html.escape(s.title)}</h2>')
+            parts.extend(s.blocks)
+            parts.append("</section>")
+        parts.append("</body></html>")
+        return "\n".join(parts)
