@@ -50,8 +50,12 @@ class Section:
     def table(self, df: pd.DataFrame, caption: str, table_id: str, digits: int = 5) -> None:
         """A DataFrame as an HTML table with a caption and an id (for tests and links)."""
         body = df.to_html(
-            index=False, border=0, na_rep="-", float_format=lambda x: f"{x:.{digits}g}",
-            table_id=table_id, classes="data",
+            index=False,
+            border=0,
+            na_rep="-",
+            float_format=lambda x: f"{x:.{digits}g}",
+            table_id=table_id,
+            classes="data",
         )
         self.blocks.append(f"<h3>{html.escape(caption)}</h3>\n{body}")
 

@@ -8,6 +8,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -38,31 +39,58 @@ class Trajectory:
     """Result of one simulated vehicle; every array has the sample axis first.
 
     Attributes (SI): t (n,) [s]; pose (n, 3) (X [m], Y [m], psi [rad]); twist (n, 3)
-    (vx, vy [m/s], omega [rad/s]); accel (n, 3) body-frame d(twist)/dt; wheel_rates (n, 4)
-    [rad/s]; torques (n, 4) [N m]; resistance (n, 4) rolling-resistance moments [N m];
-    contact_force (n, 4, 2) the floor force each wheel demands, along and across its
-    rolling direction [N]; adhesion_use (n, 4) that demand over the adhesion limit
-    theta N (elliptic: (Fx / theta_lon N)^2 + (Fy / theta_lat N)^2 = use^2); stuck (n,)
-    whether the vehicle was held at rest by static resistance.
+    (vx, vy [m/s], omega [rad/s]); torques (n, 4) [N m]; stuck (n,) whether the vehicle was
+    held at rest by static resistance. Derived on first use (and cached): accel (n, 3)
+    body-frame d(twist)/dt; wheel_rates (n, 4) [rad/s]; resistance (n, 4) rolling-resistance
+    moments [N m]; contact_force (n, 4, 2) the floor force each wheel demands, along and
+    across its rolling direction [N]; adhesion_use (n, 4) that demand over the adhesion limit
+    theta N (elliptic: (Fx / theta_lon N)^2 + (Fy / theta_lat N)^2 = use^2).
     """
 
     t: np.ndarray
     pose: np.ndarray
     twist: np.ndarray
-    accel: np.ndarray
-    wheel_rates: np.ndarray
     torques: np.ndarray
-    resistance: np.ndarray
-    contact_force: np.ndarray
-    adhesion_use: np.ndarray
     stuck: np.ndarray
+    params: np.ndarray
     model: str
     vehicle: Vehicle
     surface: Surface
     dt_s: float
     method: str
-    stiction_band_m_s: float
     meta: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def stiction_band_m_s(self) -> float:
+        """The stiction band v_eps used [m/s] (see :mod:`mecanum.dynamics.kernel`)."""
+        return float(self.params[K.IEPS])
+
+    @functools.cached_property
+    def _derived(self) -> dict[str, np.ndarray]:
+        states = np.ascontiguousarray(np.concatenate([self.pose, self.twist], axis=1))
+        return derived_signals(
+            states, self.torques, self.stuck, self.params, self.vehicle, self.surface
+        )
+
+    @property
+    def accel(self) -> np.ndarray:
+        return self._derived["accel"]
+
+    @property
+    def wheel_rates(self) -> np.ndarray:
+        return self._derived["wheel_rates"]
+
+    @property
+    def resistance(self) -> np.ndarray:
+        return self._derived["resistance"]
+
+    @property
+    def contact_force(self) -> np.ndarray:
+        return self._derived["contact_force"]
+
+    @property
+    def adhesion_use(self) -> np.ndarray:
+        return self._derived["adhesion_use"]
 
     # ---- named signals ------------------------------------------------------------
     @property
@@ -246,7 +274,8 @@ def time_to_fraction(t: np.ndarray, y: np.ndarray, target: float, fraction: floa
 
 
 # ---------------------------------------------------------------------------------------
-def _validate_run(duration_s: float, dt_s: float, record_every: int) -> int:
+def validate_run(duration_s: float, dt_s: float, record_every: int) -> int:
+    """Number of steps of a run; raises :class:`UserInputError` for an impossible one."""
     require_positive("duration_s", duration_s)
     require_positive("dt_s", dt_s)
     if dt_s > 0.05:
@@ -295,21 +324,17 @@ def prepare(
     return form, pack(form, veh, surface, eps), veh
 
 
-def _postprocess(
-    t: np.ndarray,
+def derived_signals(
     states: np.ndarray,
     torques: np.ndarray,
     stuck: np.ndarray,
     params: np.ndarray,
     vehicle: Vehicle,
     surface: Surface,
-    model: str,
-    dt_s: float,
-    method: str,
-    meta: dict[str, Any],
-) -> Trajectory:
+) -> dict[str, np.ndarray]:
+    """Wheel rates, resistance, accelerations, contact forces and adhesion use along a
+    recorded run of one vehicle (states (n, 6), torques (n, 4), stuck (n,))."""
     n = states.shape[0]
-    states = np.ascontiguousarray(states)
     torques = np.ascontiguousarray(torques, dtype=float)
     rates = np.empty((n, 4))
     mres = np.empty((n, 4))
@@ -334,24 +359,44 @@ def _postprocess(
         f_long / (surface.adhesion_longitudinal * normal),
         f_lat / (surface.adhesion_lateral * normal),
     )
+    return {
+        "accel": accel,
+        "wheel_rates": rates,
+        "resistance": mres,
+        "contact_force": np.stack([f_long, f_lat], axis=-1),
+        "adhesion_use": use,
+    }
+
+
+def build_trajectory(
+    t: np.ndarray,
+    states: np.ndarray,
+    torques: np.ndarray,
+    stuck: np.ndarray,
+    params: np.ndarray,
+    vehicle: Vehicle,
+    surface: Surface,
+    model: str,
+    dt_s: float,
+    method: str,
+    meta: dict[str, Any] | None = None,
+) -> Trajectory:
+    """A :class:`Trajectory` from recorded states (n, 6), torques (n, 4) and stuck flags,
+    for integrators written elsewhere (e.g. a compiled closed loop) on a kernel parameter
+    row from :func:`prepare`. Derived signals are computed on first use."""
     return Trajectory(
-        t=t,
-        pose=states[:, :3].copy(),
-        twist=states[:, 3:].copy(),
-        accel=accel,
-        wheel_rates=rates,
-        torques=torques,
-        resistance=mres,
-        contact_force=np.stack([f_long, f_lat], axis=-1),
-        adhesion_use=use,
-        stuck=stuck,
+        t=np.asarray(t, dtype=float),
+        pose=np.ascontiguousarray(states[:, :3]),
+        twist=np.ascontiguousarray(states[:, 3:]),
+        torques=np.ascontiguousarray(torques, dtype=float),
+        stuck=np.asarray(stuck, dtype=bool),
+        params=params,
         model=model,
         vehicle=vehicle,
         surface=surface,
         dt_s=dt_s,
         method=method,
-        stiction_band_m_s=float(params[K.IEPS]),
-        meta=meta,
+        meta=dict(meta or {}),
     )
 
 
@@ -391,7 +436,7 @@ def simulate(
     """
     if method not in METHODS:
         raise UserInputError("method", method, f"one of {METHODS}")
-    n_steps = _validate_run(duration_s, dt_s, record_every)
+    n_steps = validate_run(duration_s, dt_s, record_every)
     drive = as_drive(drive)
     form, params, veh = prepare(vehicle, surface, model, dt_s, slope_angle_rad, **model_options)
     s0 = _initial_state(initial, 1)
@@ -417,7 +462,9 @@ def simulate(
             drive, s0, params[None], dt_s, n_steps, record_every, period, method, rtol, atol
         )
         states, stuck, torques = states[:, 0], stuck[:, 0], torques[:, 0]
-    return _postprocess(t, states, torques, stuck, params, veh, surface, model, dt_s, method, meta)
+    return build_trajectory(
+        t, states, torques, stuck, params, veh, surface, model, dt_s, method, meta
+    )
 
 
 def _closed_loop(
@@ -502,9 +549,11 @@ def _reference(
     x0 = params[K.X0 : K.X0 + 4]
     y0 = params[K.Y0 : K.Y0 + 4]
 
+    seg_end = [np.inf]  # end of the current segment: torques there are its left limit
+
     def torque(t: float) -> np.ndarray:
         m = np.empty(4)
-        K._torque_at(t, knots, m_knots, 0, m)
+        K.torque_at_side(t, knots, m_knots, 0, t >= seg_end[0], m)
         return m
 
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
@@ -527,6 +576,7 @@ def _reference(
     y = np.asarray(s0, dtype=float).copy()
     for a, b in zip(bounds[:-1], bounds[1:]):
         t = a
+        seg_end[0] = b
         while t < b - 1e-15:
             mask = (t_eval >= t) & (t_eval <= b)
             if K.is_stuck(y, torque(t), params):
@@ -617,7 +667,7 @@ def simulate_batch(
     models = [model] * n if isinstance(model, str) else list(model)
     if len(surfs) != n or len(models) != n:
         raise UserInputError("surfaces/model", (len(surfs), len(models)), f"one or {n} values")
-    n_steps = _validate_run(duration_s, dt_s, record_every)
+    n_steps = validate_run(duration_s, dt_s, record_every)
     prepared = [prepare(v, s, m, dt_s, **model_options) for v, s, m in zip(vehicles, surfs, models)]
     params = np.stack([p for _, p, _ in prepared])
     s0 = _initial_state(initial, n)
@@ -644,7 +694,7 @@ def simulate_batch(
             return t, states
         m_all = np.moveaxis(m_rec, 1, 0)
     trajs = tuple(
-        _postprocess(
+        build_trajectory(
             t,
             states[:, k],
             m_all[k],

@@ -197,5 +197,6 @@ def load_surface_library(path: str | Path) -> dict[str, Surface]:
                 **vals,
             )
         except UserInputError as e:
-            raise UserInputError(f"{path.name}: surfaces.{name}.{e.field}", e.value, e.allowed)
+            where = f"{path.name}: surfaces.{name}.{e.field}"
+            raise UserInputError(where, e.value, e.allowed) from None
     return lib

@@ -51,7 +51,7 @@ from .control.paper_controller import (
 from .control.pid import PIDGains, pid_law
 from .dynamics import kernel as K
 from .errors import UserInputError
-from .simulate import Trajectory, _postprocess, prepare, simulate
+from .simulate import Trajectory, build_trajectory, prepare, simulate
 from .surface import Surface
 from .vehicle import Vehicle
 
@@ -589,9 +589,9 @@ class CompiledRun:
         record_every: int = 1,
         **model_options: Any,
     ):
-        from .simulate import _validate_run
+        from .simulate import validate_run
 
-        self.n_steps = _validate_run(duration_s, dt_s, record_every)
+        self.n_steps = validate_run(duration_s, dt_s, record_every)
         self.dt_s = dt_s
         self.record_every = record_every
         self.form, self.params, self.vehicle = prepare(
@@ -656,7 +656,7 @@ class CompiledRun:
 
     def trajectory(self) -> Trajectory:
         """The last run as a :class:`mecanum.simulate.Trajectory` (all derived signals)."""
-        return _postprocess(
+        return build_trajectory(
             self.t,
             self.states.copy(),
             self.torques.copy(),

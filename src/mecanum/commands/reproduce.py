@@ -41,17 +41,22 @@ def register(app: typer.Typer) -> None:
         console = Console(stderr=True)
         steps = 8
         with Progress(
-            TextColumn("[bold]{task.description}"), BarColumn(), TimeElapsedColumn(),
-            console=console, transient=False,
+            TextColumn("[bold]{task.description}"),
+            BarColumn(),
+            TimeElapsedColumn(),
+            console=console,
+            transient=False,
         ) as bar:
             task = bar.add_task("starting", total=steps)
 
             def progress(label: str) -> None:
                 bar.update(task, description=label, advance=0 if label == "report" else 1)
 
-            res = reproduce(out, quick=quick, progress=progress, workers=workers,
-                            scheduler=scheduler)
+            res = reproduce(
+                out, quick=quick, progress=progress, workers=workers, scheduler=scheduler
+            )
             bar.update(task, completed=steps, description="done")
         t = res.timings_s.get("total", 0.0)
-        console.print(f"wrote {len(res.files)} files to {out} in {t:.1f} s; open "
-                      f"{out / 'report.html'}")
+        console.print(
+            f"wrote {len(res.files)} files to {out} in {t:.1f} s; open {out / 'report.html'}"
+        )

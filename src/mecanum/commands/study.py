@@ -252,9 +252,9 @@ def register(app: typer.Typer) -> None:
             dt_s=dt,
             model=model,
         )
-        from ..simulate import _validate_run
+        from ..simulate import validate_run
 
-        _validate_run(duration, dt, 1)
+        validate_run(duration, dt, 1)
         _check_out(out)
         with _progress(quiet) as prog:
             res = run_sweep(spec, out, workers, scheduler, prog, restart, processes)

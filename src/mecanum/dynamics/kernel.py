@@ -13,9 +13,11 @@ Stiction (DESIGN.md 3, "it must behave at v = 0"): we use a regularised Karnopp 
 * s_i = clip(v_i / v_eps, -1, 1) for a rolling wheel (Coulomb part F0 exact outside the
   band |v| < v_eps);
 * while the whole vehicle is inside the band (every wheel centre slower than v_eps) and
-  not stuck, a wheel that is being driven (its frictionless rolling acceleration is
-  non-zero) gets the full breakaway resistance against that drive, s_i = sign(a_free_i),
-  so that a start from rest is not under-resisted. Once the vehicle moves, the sign is the
+  not stuck, a wheel pushed past its own breakaway (|M_i + q_i| > F0 P_i R_i, q the
+  external force as wheel moments) gets the full breakaway resistance against its drive,
+  s_i = sign(a_free_i), so that a start from rest is not under-resisted; the other wheels
+  keep the continuous clip(v/v_eps) (a wheel only dragged along must not brake harder than
+  it is pushed, which would pin the vehicle to the band's edge). Once the vehicle moves, the sign is the
   continuous clip(v/v_eps): a single wheel passing through zero speed while the others roll
   sees a stiff but smooth damper, never a switching law (which would chatter);
 * a vehicle whose every wheel centre moves slower than v_eps, and whose torques the static
@@ -53,25 +55,34 @@ IRANK = 72  # 1.0 if B has rank 3
 J10 = 73  # spin inertias J1 (4)
 CD0 = 77  # cos(delta) (4)
 SD0 = 81  # s_i sin(delta) (4)
-N_PARAMS = 85
+JR0 = 85  # rolling-speed Jacobian R_i Jw_i, 4 x 3 (derived, for speed)
+PRK0 = 97  # P_i R_i K (4) (derived)
+PRF0 = 101  # P_i R_i F0 (4) (derived)
+IINV = 105  # 1 / v_eps (derived)
+N_PARAMS = 106
 
 STATE_DIM = 6
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
-def _torques4(t, knot_t, knot_m, k):
+def _torques4_side(t, knot_t, knot_m, k, left):
     """Piecewise-linear torque schedule of vehicle k at time t (held outside the knots),
-    as a 4-tuple [N m]."""
+    as a 4-tuple [N m]. At a repeated knot time (a step) ``left`` picks the value before
+    the step (for the end of an integration step), otherwise the value after it."""
     n = knot_t.shape[0]
     kk = k if knot_m.shape[0] > 1 else 0
-    if n == 1 or t <= knot_t[0]:
+    if n == 1 or t < knot_t[0] or (t == knot_t[0] and not left):
         j = 0
         w = 0.0
-    elif t >= knot_t[n - 1]:
+    elif t > knot_t[n - 1] or (t == knot_t[n - 1] and not left):
         j = n - 1
         w = 0.0
     else:
-        j = np.searchsorted(knot_t, t, side="right") - 1
+        if left:
+            j = np.searchsorted(knot_t, t, side="left") - 1
+        else:
+            j = np.searchsorted(knot_t, t, side="right") - 1
+        j = min(max(j, 0), n - 2)
         t0 = knot_t[j]
         t1 = knot_t[j + 1]
         w = (t - t0) / (t1 - t0) if t1 > t0 else 1.0
@@ -86,17 +97,30 @@ def _torques4(t, knot_t, knot_m, k):
     )
 
 
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+def _torques4(t, knot_t, knot_m, k):
+    """Torques at t, right-continuous at a step (the value that starts there)."""
+    return _torques4_side(t, knot_t, knot_m, k, False)
+
+
 @nb.njit(cache=True, error_model="numpy", nogil=True)
 def _torque_at(t, knot_t, knot_m, k, out):
     """As :func:`_torques4`, written into ``out`` (4,)."""
     out[0], out[1], out[2], out[3] = _torques4(t, knot_t, knot_m, k)
 
 
+@nb.njit(cache=True, error_model="numpy", nogil=True)
+def torque_at_side(t, knot_t, knot_m, k, left, out):
+    """As :func:`_torques4_side`, written into ``out`` (4,)."""
+    out[0], out[1], out[2], out[3] = _torques4_side(t, knot_t, knot_m, k, left)
+
+
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
 def _sign_and_resistance(p, i, v, af, atol, at_rest):
     """Resistance moment of wheel i [N m] at rolling speed v [m/s] (regularised Karnopp
     sign, see module docstring); ``af`` is its frictionless rolling acceleration and
-    ``at_rest`` whether the whole vehicle is inside the stiction band."""
+    ``at_rest`` whether the vehicle is inside the stiction band with this wheel pushed past
+    its breakaway."""
     eps = p[IEPS]
     if at_rest and abs(af) > atol:
         sgn = 1.0 if af > 0.0 else -1.0
@@ -129,35 +153,84 @@ def _in_band(p, vx, vy, om):
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
 def _drive(p, m0, m1, m2, m3):
-    """B M (3 components) and the tolerance below which a free acceleration counts as 0."""
-    bm0 = p[B0] * m0 + p[B0 + 1] * m1 + p[B0 + 2] * m2 + p[B0 + 3] * m3
-    bm1 = p[B0 + 4] * m0 + p[B0 + 5] * m1 + p[B0 + 6] * m2 + p[B0 + 7] * m3
-    bm2 = p[B0 + 8] * m0 + p[B0 + 9] * m1 + p[B0 + 10] * m2 + p[B0 + 11] * m3
-    amax = 0.0
-    for i in range(4):
-        amax = max(amax, abs(_free(p, i, bm0, bm1, bm2)))
-    return bm0, bm1, bm2, 1e-9 * amax + 1e-300
+    """Frictionless generalised acceleration at rest, B M + a_ext (3 components)."""
+    bm0 = p[B0] * m0 + p[B0 + 1] * m1 + p[B0 + 2] * m2 + p[B0 + 3] * m3 + p[AE0]
+    bm1 = p[B0 + 4] * m0 + p[B0 + 5] * m1 + p[B0 + 6] * m2 + p[B0 + 7] * m3 + p[AE0 + 1]
+    bm2 = p[B0 + 8] * m0 + p[B0 + 9] * m1 + p[B0 + 10] * m2 + p[B0 + 11] * m3 + p[AE0 + 2]
+    return bm0, bm1, bm2
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
-def f6_driven(psi, vx, vy, om, bm0, bm1, bm2, atol, p):
-    """State derivative as a 6-tuple (X', Y', psi', vx', vy', omega') from scalars, given
-    the drive term B M = (bm0, bm1, bm2) and its tolerance from :func:`_drive`.
-
-    The pose (X, Y) does not enter. Scalars in, tuple out: no memory traffic, and the drive
-    term is computed once per torque value rather than once per stage (together ~2.5x
-    faster than an array right-hand side; our measurement).
-    """
-    a0 = p[AE0] + om * (vy * p[CX0] - vx * p[CY0]) + bm0
-    a1 = p[AE0 + 1] + om * (vy * p[CX0 + 1] - vx * p[CY0 + 1]) + bm1
-    a2 = p[AE0 + 2] + om * (vy * p[CX0 + 2] - vx * p[CY0 + 2]) + bm2
-    rest = _in_band(p, vx, vy, om)
+def _free_tol(p, bm0, bm1, bm2):
+    """Below this a wheel's free rolling acceleration counts as zero (not driven)."""
+    amax = 0.0
     for i in range(4):
-        v = p[R0 + i] * _rate(p, i, vx, vy, om)
-        q = _sign_and_resistance(p, i, v, _free(p, i, bm0, bm1, bm2), atol, rest)
+        amax = max(amax, abs(_free(p, i, bm0, bm1, bm2)))
+    return 1e-9 * amax + 1e-300
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+def _breaks_away(p, i, m0, m1, m2, m3):
+    """True if wheel i's torque plus its share of the external force, M_i + q_i, exceeds
+    its breakaway moment F0 P_i R_i."""
+    mi = m0 if i == 0 else (m1 if i == 1 else (m2 if i == 2 else m3))
+    return abs(mi + p[Q0 + i]) > p[PRF0 + i]
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+def _accel(vx, vy, om, bm0, bm1, bm2, m0, m1, m2, m3, p):
+    """Body acceleration (vx', vy', omega') from the twist, the drive term B M + a_ext of
+    :func:`_drive` and the torques m0..m3 [N m]."""
+    a0 = om * (vy * p[CX0] - vx * p[CY0]) + bm0
+    a1 = om * (vy * p[CX0 + 1] - vx * p[CY0 + 1]) + bm1
+    a2 = om * (vy * p[CX0 + 2] - vx * p[CY0 + 2]) + bm2
+    rest = _in_band(p, vx, vy, om)
+    atol = _free_tol(p, bm0, bm1, bm2) if rest else 0.0
+    inv = p[IINV]
+    for i in range(4):
+        v = p[JR0 + 3 * i] * vx + p[JR0 + 3 * i + 1] * vy + p[JR0 + 3 * i + 2] * om
+        sgn = min(1.0, max(-1.0, v * inv))
+        if rest and _breaks_away(p, i, m0, m1, m2, m3):
+            # near rest, a wheel pushed past its own breakaway (by its torque and the
+            # external force) meets the full resistance against its drive (Karnopp)
+            af = _free(p, i, bm0, bm1, bm2)
+            if abs(af) > atol:
+                sgn = 1.0 if af > 0.0 else -1.0
+        q = p[PRK0 + i] * v + p[PRF0 + i] * sgn
         a0 -= p[BR0 + i] * q
         a1 -= p[BR0 + 4 + i] * q
         a2 -= p[BR0 + 8 + i] * q
+    return a0, a1, a2
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+def _cos_sin_near(c0, s0, d):
+    """cos(psi + d), sin(psi + d) from c0 = cos psi, s0 = sin psi and a small increment d.
+
+    For |d| < 0.02 rad (every RK4 stage unless the yaw rate is tens of rad/s) the Taylor
+    series to d^8 is exact to double precision (remainder < 1e-20), which saves three of
+    the four sin/cos pairs of a step; otherwise the library functions.
+    """
+    if abs(d) < 0.02:
+        d2 = d * d
+        cd = 1.0 - d2 * (0.5 - d2 * (1.0 / 24.0 - d2 * (1.0 / 720.0 - d2 / 40320.0)))
+        sd = d * (1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0 - d2 / 5040.0)))
+    else:
+        cd = math.cos(d)
+        sd = math.sin(d)
+    return c0 * cd - s0 * sd, s0 * cd + c0 * sd
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+def f6_driven(psi, vx, vy, om, bm0, bm1, bm2, m0, m1, m2, m3, p):
+    """State derivative as a 6-tuple (X', Y', psi', vx', vy', omega') from scalars, given
+    the drive term B M + a_ext = (bm0, bm1, bm2) from :func:`_drive`.
+
+    The pose (X, Y) does not enter. Scalars in, tuple out: no memory traffic, and the drive
+    term is computed once per torque value rather than once per stage (our measurement:
+    together ~2.5x faster than an array right-hand side).
+    """
+    a0, a1, a2 = _accel(vx, vy, om, bm0, bm1, bm2, m0, m1, m2, m3, p)
     c = math.cos(psi)
     sn = math.sin(psi)
     return vx * c - vy * sn, vx * sn + vy * c, om, a0, a1, a2
@@ -166,28 +239,28 @@ def f6_driven(psi, vx, vy, om, bm0, bm1, bm2, atol, p):
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
 def f6(psi, vx, vy, om, m0, m1, m2, m3, p):
     """State derivative as a 6-tuple from scalars and the four torques m0..m3 [N m]."""
-    bm0, bm1, bm2, atol = _drive(p, m0, m1, m2, m3)
-    return f6_driven(psi, vx, vy, om, bm0, bm1, bm2, atol, p)
+    bm0, bm1, bm2 = _drive(p, m0, m1, m2, m3)
+    return f6_driven(psi, vx, vy, om, bm0, bm1, bm2, m0, m1, m2, m3, p)
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
 def wheel_terms(s, m, p, rates, mres):
     """Wheel rates [rad/s] and resistance moments [N m] of one vehicle (in place)."""
-    bm0, bm1, bm2, atol = _drive(p, m[0], m[1], m[2], m[3])
+    bm0, bm1, bm2 = _drive(p, m[0], m[1], m[2], m[3])
     rest = _in_band(p, s[3], s[4], s[5])
+    atol = _free_tol(p, bm0, bm1, bm2)
     for i in range(4):
         rate = _rate(p, i, s[3], s[4], s[5])
         rates[i] = rate
         af = _free(p, i, bm0, bm1, bm2)
-        mres[i] = _sign_and_resistance(p, i, p[R0 + i] * rate, af, atol, rest)
+        driven = rest and _breaks_away(p, i, m[0], m[1], m[2], m[3])
+        mres[i] = _sign_and_resistance(p, i, p[R0 + i] * rate, af, atol, driven)
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
 def deriv(s, m, p, ds):
     """State derivative of one vehicle: ds = f(s, M) (arrays, in place). See :func:`f6`."""
-    ds[0], ds[1], ds[2], ds[3], ds[4], ds[5] = f6(
-        s[2], s[3], s[4], s[5], m[0], m[1], m[2], m[3], p
-    )
+    ds[0], ds[1], ds[2], ds[3], ds[4], ds[5] = f6(s[2], s[3], s[4], s[5], m[0], m[1], m[2], m[3], p)
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
@@ -241,25 +314,51 @@ def rk4_step(s, t, dt, knot_t, knot_m, k, p, out, ws):
             out[5] = 0.0
             return True
     h = 0.5 * dt
-    d0, d1, d2, tol = _drive(p, m0, m1, m2, m3)
-    a = f6_driven(ps, vx, vy, om, d0, d1, d2, tol, p)
+    d0, d1, d2 = _drive(p, m0, m1, m2, m3)
+    c0 = math.cos(ps)
+    s0 = math.sin(ps)
+    # stage 1
+    a3, a4, a5 = _accel(vx, vy, om, d0, d1, d2, m0, m1, m2, m3, p)
+    a0 = vx * c0 - vy * s0
+    a1 = vx * s0 + vy * c0
     if knot_t.shape[0] > 1:  # time-varying torques: drive term at the mid and end times
         m0, m1, m2, m3 = _torques4(t + h, knot_t, knot_m, k)
-        d0, d1, d2, tol = _drive(p, m0, m1, m2, m3)
-    b = f6_driven(ps + h * a[2], vx + h * a[3], vy + h * a[4], om + h * a[5], d0, d1, d2, tol, p)
-    c = f6_driven(ps + h * b[2], vx + h * b[3], vy + h * b[4], om + h * b[5], d0, d1, d2, tol, p)
+        d0, d1, d2 = _drive(p, m0, m1, m2, m3)
+    # stage 2
+    bvx = vx + h * a3
+    bvy = vy + h * a4
+    bom = om + h * a5
+    cb, sb = _cos_sin_near(c0, s0, h * om)
+    b3, b4, b5 = _accel(bvx, bvy, bom, d0, d1, d2, m0, m1, m2, m3, p)
+    b0 = bvx * cb - bvy * sb
+    b1 = bvx * sb + bvy * cb
+    # stage 3
+    cvx = vx + h * b3
+    cvy = vy + h * b4
+    com = om + h * b5
+    cc, sc = _cos_sin_near(c0, s0, h * bom)
+    c3, c4, c5 = _accel(cvx, cvy, com, d0, d1, d2, m0, m1, m2, m3, p)
+    cx0 = cvx * cc - cvy * sc
+    cx1 = cvx * sc + cvy * cc
     if knot_t.shape[0] > 1:
-        m0, m1, m2, m3 = _torques4(t + dt, knot_t, knot_m, k)
-        d0, d1, d2, tol = _drive(p, m0, m1, m2, m3)
-    d = f6_driven(ps + dt * c[2], vx + dt * c[3], vy + dt * c[4], om + dt * c[5], d0, d1, d2, tol, p)
+        # end of the step: the value just before t + dt (a step there belongs to the next)
+        m0, m1, m2, m3 = _torques4_side(t + dt, knot_t, knot_m, k, True)
+        d0, d1, d2 = _drive(p, m0, m1, m2, m3)
+    # stage 4
+    dvx = vx + dt * c3
+    dvy = vy + dt * c4
+    dom = om + dt * c5
+    cd, sd = _cos_sin_near(c0, s0, dt * com)
+    d3, d4, d5 = _accel(dvx, dvy, dom, d0, d1, d2, m0, m1, m2, m3, p)
+    e0 = dvx * cd - dvy * sd
+    e1 = dvx * sd + dvy * cd
     w = dt / 6.0
-    # written out: indexing the stage tuples with a loop variable costs ~2x the whole step
-    out[0] = s[0] + w * (a[0] + 2.0 * b[0] + 2.0 * c[0] + d[0])
-    out[1] = s[1] + w * (a[1] + 2.0 * b[1] + 2.0 * c[1] + d[1])
-    out[2] = ps + w * (a[2] + 2.0 * b[2] + 2.0 * c[2] + d[2])
-    out[3] = vx + w * (a[3] + 2.0 * b[3] + 2.0 * c[3] + d[3])
-    out[4] = vy + w * (a[4] + 2.0 * b[4] + 2.0 * c[4] + d[4])
-    out[5] = om + w * (a[5] + 2.0 * b[5] + 2.0 * c[5] + d[5])
+    out[0] = s[0] + w * (a0 + 2.0 * b0 + 2.0 * cx0 + e0)
+    out[1] = s[1] + w * (a1 + 2.0 * b1 + 2.0 * cx1 + e1)
+    out[2] = ps + w * (om + 2.0 * bom + 2.0 * com + dom)
+    out[3] = vx + w * (a3 + 2.0 * b3 + 2.0 * c3 + d3)
+    out[4] = vy + w * (a4 + 2.0 * b4 + 2.0 * c4 + d4)
+    out[5] = om + w * (a5 + 2.0 * b5 + 2.0 * c5 + d5)
     return False
 
 

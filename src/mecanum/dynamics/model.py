@@ -83,4 +83,10 @@ def pack(form: ModelForm, vehicle: Vehicle, surface: Surface, v_eps: float) -> n
     d = vehicle.roller_angles_rad
     p[K.CD0 : K.CD0 + 4] = np.cos(d)
     p[K.SD0 : K.SD0 + 4] = vehicle.handedness * np.sin(d)
+    # derived constants folded for the hot loop
+    p[K.JR0 : K.JR0 + 12] = (vehicle.radii_m[:, None] * form.Jw).ravel()
+    pr = vehicle.loads_N * vehicle.radii_m
+    p[K.PRK0 : K.PRK0 + 4] = pr * surface.rolling_K_s_per_m
+    p[K.PRF0 : K.PRF0 + 4] = pr * surface.rolling_F0
+    p[K.IINV] = 1.0 / v_eps
     return p

@@ -630,7 +630,7 @@ def run_roller_angle_study(
     """
     from .. import __version__
     from ..io import atomic_write_json, atomic_write_text, staged_output_dir
-    from ..simulate import _validate_run
+    from ..simulate import validate_run
     from .efficiency import DEFAULT_SPEED_M_S, efficiency_cases
 
     timings: dict[str, float] = {}
@@ -663,12 +663,12 @@ def run_roller_angle_study(
         ]
     else:
         surfs = list(surfaces)  # type: ignore[arg-type]
-    n_steps = _validate_run(duration_s, dt_s, 1)
+    n_steps = validate_run(duration_s, dt_s, 1)
     if record_every is None:
         record_every = max(1, int(round(0.01 / dt_s)))
         while n_steps % record_every:
             record_every -= 1
-    _validate_run(duration_s, dt_s, record_every)
+    validate_run(duration_s, dt_s, record_every)
     speed = DEFAULT_SPEED_M_S if efficiency_speed_m_s is None else efficiency_speed_m_s
     from ..errors import require_positive
 
