@@ -21,7 +21,9 @@ def reproduced(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("repro") / "out"
     proc = subprocess.run(
         [sys.executable, "-m", "mecanum", "reproduce", "--quick", "--out", str(out)],
-        capture_output=True, text=True, timeout=600,
+        capture_output=True,
+        text=True,
+        timeout=600,
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
     return out
@@ -29,11 +31,19 @@ def reproduced(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def test_every_step_wrote_its_outputs(reproduced: Path) -> None:
     for name in [
-        "report.html", "reproduce.json", "table1_vehicle.csv", "table3_4_adhesion_paper.csv",
-        "table2_4_adhesion_synthetic.csv", "table5_6_rolling.csv",
-        "roller_angle/fig5_vx_vy.png", "roller_angle/fig6_speed_40_45.png",
-        "roller_angle/fig7_time_to_two_thirds.png", "tracking/path.png",
-        "tracking/memberships.png", "tracking/control_surface.png", "errata/errata.json",
+        "report.html",
+        "reproduce.json",
+        "table1_vehicle.csv",
+        "table3_4_adhesion_paper.csv",
+        "table2_4_adhesion_synthetic.csv",
+        "table5_6_rolling.csv",
+        "roller_angle/fig5_vx_vy.png",
+        "roller_angle/fig6_speed_40_45.png",
+        "roller_angle/fig7_time_to_two_thirds.png",
+        "tracking/path.png",
+        "tracking/memberships.png",
+        "tracking/control_surface.png",
+        "errata/errata.json",
     ]:
         assert (reproduced / name).is_file(), name
     assert not list(reproduced.parent.glob(".*staging")), "staging folder left behind"
@@ -67,8 +77,16 @@ def test_numbers_agree_with_closed_forms(reproduced: Path) -> None:
 
 def test_report_has_every_table_and_no_external_resource(reproduced: Path) -> None:
     html = (reproduced / "report.html").read_text(encoding="utf-8")
-    for table_id in ["table-1", "table-3-4", "table-2-4", "table-5-6", "tracking-comparison",
-                     "rule-table", "missing-data", "run-info"]:
+    for table_id in [
+        "table-1",
+        "table-3-4",
+        "table-2-4",
+        "table-5-6",
+        "tracking-comparison",
+        "rule-table",
+        "missing-data",
+        "run-info",
+    ]:
         assert f'id="{table_id}"' in html, table_id
     for n in range(1, 6):
         assert f'id="erratum-{n}"' in html
@@ -111,11 +129,24 @@ window.addEventListener('load', () => {
     page = tmp_path / "probe.html"
     page.write_text(html.replace("</body>", probe + "</body>"), encoding="utf-8")
     proc = subprocess.run(
-        [browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
-         "--no-first-run", "--disable-background-networking", "--disable-component-update",
-         "--disable-sync", f"--user-data-dir={tmp_path / 'profile'}",
-         "--virtual-time-budget=15000", "--dump-dom", page.as_uri()],
-        capture_output=True, text=True, timeout=180,
+        [
+            browser,
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            f"--user-data-dir={tmp_path / 'profile'}",
+            "--virtual-time-budget=15000",
+            "--dump-dom",
+            page.as_uri(),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=180,
     )
     m = re.search(r'<pre id="probe-result">(.*?)</pre>', proc.stdout, re.S)
     assert m, proc.stderr[-2000:]
@@ -130,9 +161,11 @@ def test_shipped_package_data_matches_examples() -> None:
     """The data the installed package carries are the example files (no drift)."""
     from mecanum.studies.reproduce import data_file
 
-    assert data_file("paper_table3.csv").read_bytes() == (
-        ROOT / "examples" / "data" / "paper_table3.csv"
-    ).read_bytes()
-    assert data_file("track_sinusoid.toml").read_bytes() == (
-        ROOT / "examples" / "track_sinusoid.toml"
-    ).read_bytes()
+    assert (
+        data_file("paper_table3.csv").read_bytes()
+        == (ROOT / "examples" / "data" / "paper_table3.csv").read_bytes()
+    )
+    assert (
+        data_file("track_sinusoid.toml").read_bytes()
+        == (ROOT / "examples" / "track_sinusoid.toml").read_bytes()
+    )

@@ -57,6 +57,20 @@ for _name in COMMANDS:
     _mod.register(app)
 
 
+def _click_exception_types() -> tuple[tuple[type, ...], tuple[type, ...]]:
+    """UsageError and ClickException classes of whichever click typer runs on."""
+    usage: list[type] = []
+    base: list[type] = []
+    for modname in ("typer._click.exceptions", "click.exceptions"):
+        try:
+            mod = importlib.import_module(modname)
+        except ImportError:
+            continue
+        usage.append(mod.UsageError)
+        base.append(mod.ClickException)
+    return tuple(usage), tuple(base)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point: run the app, turning user errors into one line and exit code 2."""
     try:
@@ -73,15 +87,14 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
-    except Exception as e:  # click usage errors: one line, code 2
-        import click
-
-        if isinstance(e, click.exceptions.UsageError):
-            msg = e.format_message()
-            ctx = e.ctx.command_path if e.ctx else "mecanum"
-            print(f"error: {ctx}: {msg}", file=sys.stderr)
+    except Exception as e:  # click usage errors (typer ships its own click): one line, code 2
+        usage, click_exc = _click_exception_types()
+        if isinstance(e, usage):
+            ctx = getattr(e, "ctx", None)
+            where = ctx.command_path if ctx is not None else "mecanum"
+            print(f"error: {where}: {e.format_message()}", file=sys.stderr)
             return 2
-        if isinstance(e, click.exceptions.ClickException):
+        if isinstance(e, click_exc):
             print(f"error: {e.format_message()}", file=sys.stderr)
             return 2
         raise

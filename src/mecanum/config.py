@@ -38,13 +38,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from .drive import TorqueSchedule
 from .errors import UserInputError
 from .surface import Surface, load_surface_library, surface_preset
-from .vehicle import (
-    G_STANDARD,
-    PAPER_TABLE_1,
-    Vehicle,
-    box_yaw_inertia,
-    make_vehicle,
-)
+from .vehicle import G_STANDARD, PAPER_TABLE_1, Vehicle, vehicle_from_table
 
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
@@ -251,38 +245,13 @@ def build_vehicle(table: VehicleTable) -> Vehicle:
     for k in given:
         prov[k] = "scenario file"
     p = {**base, **given}
-    if "yaw_inertia_kgm2" not in given:
-        body = p["mass_kg"] - 4.0 * p["wheel_mass_kg"]
-        if body <= 0:
-            raise UserInputError(
-                "vehicle.mass_kg", p["mass_kg"], f"> 4 x wheel_mass_kg = {4 * p['wheel_mass_kg']}"
-            )
-        p["yaw_inertia_kgm2"] = box_yaw_inertia(
-            body,
-            p["body_length_m"],
-            p["body_width_m"],
-            p["wheel_mass_kg"],
-            p["wheel_radius_m"],
-            p["wheel_width_m"],
-            p["half_wheelbase_m"],
-            p["half_track_m"],
-        )
-        prov["yaw_inertia_kgm2"] = "paper eq. 14 with a box body and disc wheels (computed)"
     if "wheel_load_N" not in given and "mass_kg" in given:
         p["wheel_load_N"] = p["mass_kg"] * G_STANDARD / 4.0
         prov["wheel_load_N"] = "static m g / 4 (computed from the scenario's mass)"
-    return make_vehicle(
-        mass_kg=p["mass_kg"],
-        wheel_radius_m=p["wheel_radius_m"],
-        half_wheelbase_m=p["half_wheelbase_m"],
-        half_track_m=p["half_track_m"],
-        yaw_inertia_kgm2=p["yaw_inertia_kgm2"],
-        wheel_spin_inertia_kgm2=np.asarray(p["wheel_spin_inertia_kgm2"], dtype=float),
-        roller_angle_rad=np.radians(np.asarray(p["roller_angle_deg"], dtype=float)),
-        wheel_load_N=np.asarray(p["wheel_load_N"], dtype=float),
-        name=table.preset if not given else f"{table.preset} (modified)",
-        provenance=prov,
-    )
+    if "yaw_inertia_kgm2" not in given:
+        prov.pop("yaw_inertia_kgm2", None)
+    name = table.preset if not given else f"{table.preset} (modified)"
+    return vehicle_from_table(p, prov, name=name)
 
 
 S = TypeVar("S", bound=Scenario)

@@ -30,6 +30,10 @@ from .vehicle import Vehicle
 
 METHODS = ("rk4", "reference")
 
+#: Bound on re-entries into the stiction band per reference run: a guard that turns a
+#: stalled reference into an error instead of a hang (our choice).
+MAX_EVENT_HOPS = 10_000
+
 #: Columns of ``trajectory.csv`` (SI units: s, m, rad, m/s, rad/s, N m, N).
 BASE_COLUMNS = ["t", "X", "Y", "psi", "vx", "vy", "omega"]
 
@@ -157,12 +161,12 @@ class Trajectory:
             cols[n] = self.pose[:, j]
         for j, n in enumerate(("vx", "vy", "omega")):
             cols[n] = self.twist[:, j]
-        for j, n in enumerate(("ax", "ay", "alpha")):
-            cols[n] = self.accel[:, j]
         for i in range(4):
             cols[f"phi_dot_{i + 1}"] = self.wheel_rates[:, i]
         for i in range(4):
             cols[f"M_{i + 1}"] = self.torques[:, i]
+        for j, n in enumerate(("ax", "ay", "alpha")):
+            cols[n] = self.accel[:, j]
         for i in range(4):
             cols[f"M_res_{i + 1}"] = self.resistance[:, i]
         for i in range(4):
@@ -574,6 +578,7 @@ def _reference(
     out = np.empty((t_eval.size, 6))
     stuck = np.zeros(t_eval.size, dtype=bool)
     y = np.asarray(s0, dtype=float).copy()
+    hops = 0
     for a, b in zip(bounds[:-1], bounds[1:]):
         t = a
         seg_end[0] = b
@@ -607,6 +612,12 @@ def _reference(
                     stuck[rest] = True
                     break
                 # not held: step over the event by a hair and go on
+                hops += 1
+                if hops > MAX_EVENT_HOPS:
+                    raise RuntimeError(
+                        f"reference integrator stalled at t = {t_stop:.6g} s at the edge of "
+                        f"the stiction band ({hops} event hops)"
+                    )
                 t = t_stop
                 sol2 = solve_ivp(
                     rhs, (t, min(b, t + 1e-9)), y, method="DOP853", rtol=rtol, atol=atol

@@ -284,42 +284,63 @@ PAPER_TABLE_1: dict[str, tuple[float, str]] = {
 }
 
 
+def vehicle_from_table(
+    params: dict[str, Any], provenance: dict[str, str], name: str = "vehicle"
+) -> Vehicle:
+    """A vehicle from a flat parameter table with the keys of :data:`PAPER_TABLE_1`.
+
+    ``yaw_inertia_kgm2`` may be absent: it is then computed by paper eq. 14 from a box body
+    (total mass minus the four wheels) and disc wheels (:func:`box_yaw_inertia`). Angles in
+    ``roller_angle_deg`` (one or four), SI units otherwise.
+    """
+    p = dict(params)
+    prov = dict(provenance)
+    if p.get("yaw_inertia_kgm2") is None:
+        body = p["mass_kg"] - 4.0 * p["wheel_mass_kg"]
+        if body <= 0:
+            raise UserInputError(
+                "vehicle.mass_kg", p["mass_kg"], f"> 4 x wheel_mass_kg = {4 * p['wheel_mass_kg']}"
+            )
+        p["yaw_inertia_kgm2"] = box_yaw_inertia(
+            body,
+            p["body_length_m"],
+            p["body_width_m"],
+            p["wheel_mass_kg"],
+            p["wheel_radius_m"],
+            p["wheel_width_m"],
+            p["half_wheelbase_m"],
+            p["half_track_m"],
+        )
+        prov.setdefault(
+            "yaw_inertia_kgm2",
+            f"paper eq. 14 with a box body of {body:g} kg (total minus the wheels), "
+            f"{p['body_length_m']:g} x {p['body_width_m']:g} m, and disc wheels "
+            "(J2 = m_w (3R^2 + w^2)/12): our modelling choice",
+        )
+    return make_vehicle(
+        mass_kg=p["mass_kg"],
+        wheel_radius_m=p["wheel_radius_m"],
+        half_wheelbase_m=p["half_wheelbase_m"],
+        half_track_m=p["half_track_m"],
+        yaw_inertia_kgm2=p["yaw_inertia_kgm2"],
+        wheel_spin_inertia_kgm2=np.asarray(p["wheel_spin_inertia_kgm2"], dtype=float),
+        roller_angle_rad=np.radians(np.asarray(p["roller_angle_deg"], dtype=float)),
+        wheel_load_N=np.asarray(p["wheel_load_N"], dtype=float),
+        name=name,
+        provenance=prov,
+    )
+
+
 def paper_table_1(roller_angle_deg: float | np.ndarray = 45.0) -> Vehicle:
     """The paper's experimental AGV (Table 1, section 2.1.2) with our documented choices.
 
     Yaw inertia from eq. 14 with a 5.0 kg box body (6.6 kg minus four 0.4 kg wheels) and
     disc wheels (see :func:`box_yaw_inertia`): I_C = 0.687 kg m^2.
     """
-    p = {k: v for k, (v, _) in PAPER_TABLE_1.items()}
-    body_mass = p["mass_kg"] - 4.0 * p["wheel_mass_kg"]
-    yaw = box_yaw_inertia(
-        body_mass,
-        p["body_length_m"],
-        p["body_width_m"],
-        p["wheel_mass_kg"],
-        p["wheel_radius_m"],
-        p["wheel_width_m"],
-        p["half_wheelbase_m"],
-        p["half_track_m"],
-    )
+    params = {k: v for k, (v, _) in PAPER_TABLE_1.items()}
+    params["roller_angle_deg"] = roller_angle_deg
     prov = {k: why for k, (_, why) in PAPER_TABLE_1.items()}
-    prov["yaw_inertia_kgm2"] = (
-        "paper eq. 14 with our choices: box body 5.0 kg (6.6 - 4 x 0.4) of 0.8 x 0.6 m, "
-        "disc wheels (J2 = m_w (3R^2 + w^2)/12)"
-    )
-    deltas = np.radians(np.broadcast_to(np.asarray(roller_angle_deg, dtype=float), (4,)))
-    return make_vehicle(
-        mass_kg=p["mass_kg"],
-        wheel_radius_m=p["wheel_radius_m"],
-        half_wheelbase_m=p["half_wheelbase_m"],
-        half_track_m=p["half_track_m"],
-        yaw_inertia_kgm2=yaw,
-        wheel_spin_inertia_kgm2=p["wheel_spin_inertia_kgm2"],
-        roller_angle_rad=deltas,
-        wheel_load_N=p["wheel_load_N"],
-        name="paper-table-1",
-        provenance=prov,
-    )
+    return vehicle_from_table(params, prov, name="paper-table-1")
 
 
 VEHICLE_PRESETS = {"paper-table-1": paper_table_1}

@@ -12,14 +12,15 @@ vehicle is (X, Y, psi, vx, vy, omega): world pose and body twist, SI units.
 Stiction (DESIGN.md 3, "it must behave at v = 0"): we use a regularised Karnopp model.
 * s_i = clip(v_i / v_eps, -1, 1) for a rolling wheel (Coulomb part F0 exact outside the
   band |v| < v_eps);
-* while the whole vehicle is inside the band (every wheel centre slower than v_eps) and
+* while the whole vehicle is inside the band (every wheel centre slower than v_eps; the
+  law fades out linearly up to 2 v_eps so that the right-hand side stays continuous) and
   not stuck, a wheel pushed past its own breakaway (|M_i + q_i| > F0 P_i R_i, q the
   external force as wheel moments) gets the full breakaway resistance against its drive,
   s_i = sign(a_free_i), so that a start from rest is not under-resisted; the other wheels
   keep the continuous clip(v/v_eps) (a wheel only dragged along must not brake harder than
-  it is pushed, which would pin the vehicle to the band's edge). Once the vehicle moves, the sign is the
-  continuous clip(v/v_eps): a single wheel passing through zero speed while the others roll
-  sees a stiff but smooth damper, never a switching law (which would chatter);
+  it is pushed, which would pin the vehicle to the band's edge). Once the vehicle moves,
+  the sign is the continuous clip(v/v_eps): a single wheel passing through zero speed while
+  the others roll sees a stiff but smooth damper, never a switching law (which would chatter);
 * a vehicle whose every wheel centre moves slower than v_eps, and whose torques the static
   resistances |r_i| <= F0 P_i R_i can balance, is *stuck*: the integrator sets its twist to
   zero for the step (an at-rest vehicle under less than breakaway torque stays at rest; a
@@ -116,16 +117,15 @@ def torque_at_side(t, knot_t, knot_m, k, left, out):
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
-def _sign_and_resistance(p, i, v, af, atol, at_rest):
+def _sign_and_resistance(p, i, v, af, atol, w):
     """Resistance moment of wheel i [N m] at rolling speed v [m/s] (regularised Karnopp
-    sign, see module docstring); ``af`` is its frictionless rolling acceleration and
-    ``at_rest`` whether the vehicle is inside the stiction band with this wheel pushed past
-    its breakaway."""
+    sign, see module docstring); ``af`` is its frictionless rolling acceleration and ``w``
+    the weight of the at-rest law for this wheel (:func:`_rest_weight`, 0 if it is not
+    pushed past its breakaway)."""
     eps = p[IEPS]
-    if at_rest and abs(af) > atol:
-        sgn = 1.0 if af > 0.0 else -1.0
-    else:
-        sgn = min(1.0, max(-1.0, v / eps))
+    sgn = min(1.0, max(-1.0, v / eps))
+    if w > 0.0 and abs(af) > atol:
+        sgn = w * (1.0 if af > 0.0 else -1.0) + (1.0 - w) * sgn
     return p[P0 + i] * p[R0 + i] * (p[IK] * v + p[IF0] * sgn)
 
 
@@ -149,6 +149,20 @@ def _in_band(p, vx, vy, om):
         if ux * ux + uy * uy >= e2:
             return False
     return True
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+def _rest_weight(p, vx, vy, om):
+    """Weight of the at-rest (Karnopp) resistance law: 1 while every wheel centre is slower
+    than v_eps, falling linearly to 0 at 2 v_eps, so that the right-hand side stays
+    continuous where the vehicle leaves the band (a switch there would let an adaptive
+    integrator slide along the band's edge; our choice of a linear blend)."""
+    u2 = 0.0
+    for i in range(4):
+        ux = vx - om * p[Y0 + i]
+        uy = vy + om * p[X0 + i]
+        u2 = max(u2, ux * ux + uy * uy)
+    return min(1.0, max(0.0, 2.0 - math.sqrt(u2) * p[IINV]))
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
@@ -184,18 +198,18 @@ def _accel(vx, vy, om, bm0, bm1, bm2, m0, m1, m2, m3, p):
     a0 = om * (vy * p[CX0] - vx * p[CY0]) + bm0
     a1 = om * (vy * p[CX0 + 1] - vx * p[CY0 + 1]) + bm1
     a2 = om * (vy * p[CX0 + 2] - vx * p[CY0 + 2]) + bm2
-    rest = _in_band(p, vx, vy, om)
-    atol = _free_tol(p, bm0, bm1, bm2) if rest else 0.0
+    w = _rest_weight(p, vx, vy, om)
+    atol = _free_tol(p, bm0, bm1, bm2) if w > 0.0 else 0.0
     inv = p[IINV]
     for i in range(4):
         v = p[JR0 + 3 * i] * vx + p[JR0 + 3 * i + 1] * vy + p[JR0 + 3 * i + 2] * om
         sgn = min(1.0, max(-1.0, v * inv))
-        if rest and _breaks_away(p, i, m0, m1, m2, m3):
+        if w > 0.0 and _breaks_away(p, i, m0, m1, m2, m3):
             # near rest, a wheel pushed past its own breakaway (by its torque and the
             # external force) meets the full resistance against its drive (Karnopp)
             af = _free(p, i, bm0, bm1, bm2)
             if abs(af) > atol:
-                sgn = 1.0 if af > 0.0 else -1.0
+                sgn = w * (1.0 if af > 0.0 else -1.0) + (1.0 - w) * sgn
         q = p[PRK0 + i] * v + p[PRF0 + i] * sgn
         a0 -= p[BR0 + i] * q
         a1 -= p[BR0 + 4 + i] * q
@@ -247,14 +261,14 @@ def f6(psi, vx, vy, om, m0, m1, m2, m3, p):
 def wheel_terms(s, m, p, rates, mres):
     """Wheel rates [rad/s] and resistance moments [N m] of one vehicle (in place)."""
     bm0, bm1, bm2 = _drive(p, m[0], m[1], m[2], m[3])
-    rest = _in_band(p, s[3], s[4], s[5])
+    w = _rest_weight(p, s[3], s[4], s[5])
     atol = _free_tol(p, bm0, bm1, bm2)
     for i in range(4):
         rate = _rate(p, i, s[3], s[4], s[5])
         rates[i] = rate
         af = _free(p, i, bm0, bm1, bm2)
-        driven = rest and _breaks_away(p, i, m[0], m[1], m[2], m[3])
-        mres[i] = _sign_and_resistance(p, i, p[R0 + i] * rate, af, atol, driven)
+        driven = _breaks_away(p, i, m[0], m[1], m[2], m[3])
+        mres[i] = _sign_and_resistance(p, i, p[R0 + i] * rate, af, atol, w if driven else 0.0)
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)

@@ -29,18 +29,19 @@ def plot_path(traj: Trajectory, title: str | None = None) -> Figure:
     fig, ax = plt.subplots(figsize=(6, 5))
     ax.plot(traj.X, traj.Y, lw=1.5, label="centre of mass")
     idx = np.linspace(0, traj.t.size - 1, 12).astype(int)
-    with np.errstate(invalid="ignore", divide="ignore"):  # a path of zero extent
-        ax.quiver(
-            traj.X[idx],
-            traj.Y[idx],
-            np.cos(traj.psi[idx]),
-            np.sin(traj.psi[idx]),
-            angles="xy",
-            scale=20,
-            width=0.004,
-            color="C3",
-            label="heading x_B",
-        )
+    # headings as arrow angles (not angles="xy", which divides by the data extent and
+    # fails for rotation on the spot)
+    ax.quiver(
+        traj.X[idx],
+        traj.Y[idx],
+        np.cos(traj.psi[idx]),
+        np.sin(traj.psi[idx]),
+        angles=np.degrees(traj.psi[idx]),
+        scale=20,
+        width=0.004,
+        color="C3",
+        label="heading x_B",
+    )
     ax.plot(traj.X[0], traj.Y[0], "go", label="start")
     ax.plot(traj.X[-1], traj.Y[-1], "rs", label="end")
     ax.set_xlabel("X [m]")

@@ -1,0 +1,95 @@
+"""Rewrite the README's performance table from bench/results.json.
+
+Run after the bench scripts (``python bench/run_all.py`` does both). The table sits between
+the markers ``<!-- perf:start -->`` and ``<!-- perf:end -->`` in README.md.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _get(d: dict[str, Any], path: str) -> Any:
+    for part in path.split("."):
+        if not isinstance(d, dict) or part not in d:
+            return None
+        d = d[part]
+    return d
+
+
+def _fmt(x: Any, spec: str) -> str:
+    return "n/a" if x is None else format(x, spec)
+
+
+def table(r: dict[str, Any]) -> str:
+    """The markdown table from a results dict."""
+    core = r.get("core", {})
+    k = _get(core, "single_20s_dt1ms.kernel_sim_s_per_wall_s")
+    sim = _get(core, "single_20s_dt1ms.simulate_sim_s_per_wall_s")
+    rk45 = _get(core, "scipy_solve_ivp_20s.RK45_default_tol.sim_s_per_wall_s")
+    dop = _get(core, "scipy_solve_ivp_20s.DOP853_rtol1e-11_atol1e-12.sim_s_per_wall_s")
+    batch = _get(core, "batch_10000.kernel_vehicle_steps_per_s")
+    comp = _get(core, "compile.compile_s")
+    fz = _get(r, "fuzzy.per_call_us.njit_in_loop_exact")
+    fz_py = _get(r, "fuzzy.per_call_us.evaluator_evaluate")
+    sk = _get(r, "fuzzy.per_call_us.skfuzzy")
+    tr = _get(r, "tracking.timings.compiled_loop_fuzzy_ms")
+    tr_sim = _get(r, "tracking.timings.simulate_callable_fuzzy_ms")
+    fit = _get(r, "identify.model_fit_15_trials_s")
+    fit_ivp = _get(r, "identify.coastdown_trial_solve_ivp_s (baseline)")
+    fit_cf = _get(r, "identify.coastdown_trial_closed_form_s")
+    rep_cold = _get(r, "reproduce.full_cold_s")
+    rep_warm = _get(r, "reproduce.full_warm_s")
+    quick_cold = _get(r, "reproduce.quick_cold_s")
+    study_b = _get(r, "study.batch_kernel_s")
+    study_loop = _get(r, "study.baseline_simulate_loop_s")
+
+    def ratio(a: Any, b: Any) -> str:
+        return "n/a" if a is None or b is None or b == 0 else f"{a / b:,.0f}x"
+
+    rows = [
+        "| what | mecanum | baseline (same run) | ratio | target |",
+        "|---|---|---|---|---|",
+        f"| one vehicle, 20 s at dt = 1 ms, exact model, compiled kernel | {_fmt(k, ',.0f')} "
+        f"simulated s per wall s | scipy solve_ivp RK45 (default tol.): {_fmt(rk45, ',.0f')}; "
+        f"DOP853 (1e-11): {_fmt(dop, ',.0f')} | {ratio(k, rk45)} vs RK45 | >= 5,000 |",
+        f"| the same through `simulate()` (set-up, integration, Trajectory) | "
+        f"{_fmt(sim, ',.0f')} sim-s/s | | {ratio(sim, rk45)} vs RK45 | |",
+        f"| batch of 10,000 vehicles, 2 threads | {_fmt(batch, '.3g')} vehicle-steps/s | | | "
+        f">= 2e7 |",
+        f"| first-call compile of the kernel (empty cache) | {_fmt(comp, '.1f')} s | | | |",
+        f"| roller-angle batch (56 vehicles x 25,000 steps) | {_fmt(study_b, '.2f')} s | loop of "
+        f"`simulate()`: {_fmt(study_loop, '.2f')} s | {ratio(study_loop, study_b)} | |",
+        f"| fuzzy control step, 15 rules, 4 outputs (compiled, in loop) | {_fmt(fz, '.2f')} us; "
+        f"Python API {_fmt(fz_py, '.1f')} us | scikit-fuzzy: {_fmt(sk and sk / 1e3, '.1f')} ms "
+        f"| {ratio(sk, fz)} | >= 1,000x |",
+        f"| 20 s closed-loop sinusoid (Fig. 13), compiled loop | {_fmt(tr, '.1f')} ms | via "
+        f"`simulate()` callable: {_fmt(tr_sim, '.1f')} ms | {ratio(tr_sim, tr)} | <= 50 ms |",
+        f"| coast-down trial (1-D exact model, closed form) | "
+        f"{_fmt(fit_cf and fit_cf * 1e3, '.2f')}"
+        f" ms | solve_ivp: {_fmt(fit_ivp and fit_ivp * 1e3, '.2f')} ms | {ratio(fit_ivp, fit_cf)}"
+        f" | |",
+        f"| model-based coast-down fit, 15 trials | {_fmt(fit and fit * 1e3, '.0f')} ms | | | |",
+        f"| `mecanum reproduce`, full, cold (JIT compile included) | {_fmt(rep_cold, '.1f')} s; "
+        f"warm {_fmt(rep_warm, '.1f')} s | `--quick` cold: {_fmt(quick_cold, '.1f')} s | | "
+        f"< 60 s |",
+    ]
+    return "\n".join(rows)
+
+
+def main() -> None:
+    results = json.loads((ROOT / "bench" / "results.json").read_text())
+    readme = ROOT / "README.md"
+    text = readme.read_text()
+    start, end = "<!-- perf:start -->", "<!-- perf:end -->"
+    a, b = text.index(start) + len(start), text.index(end)
+    readme.write_text(text[:a] + "\n" + table(results) + "\n" + text[b:])
+    print(table(results))
+
+
+if __name__ == "__main__":
+    main()

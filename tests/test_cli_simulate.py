@@ -1,0 +1,212 @@
+"""`mecanum simulate`: outputs of a good scenario, and every class of bad input rejected
+with one line, exit code 2, no traceback and no output written."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from mecanum.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+GOOD = """
+model = "exact"
+duration_s = 2.0
+dt_s = 0.001
+[vehicle]
+preset = "paper-table-1"
+roller_angle_deg = 45.0
+[surface]
+preset = "concrete"
+[drive]
+torques_Nm = [0.1, 0.1, 0.1, 0.1]
+"""
+
+REQUIRED_COLUMNS = [
+    "t",
+    "X",
+    "Y",
+    "psi",
+    "vx",
+    "vy",
+    "omega",
+    "phi_dot_1",
+    "phi_dot_2",
+    "phi_dot_3",
+    "phi_dot_4",
+    "M_1",
+    "M_2",
+    "M_3",
+    "M_4",
+]
+
+
+def _run(capsys: pytest.CaptureFixture, *args: str) -> tuple[int, str, str]:
+    code = main(list(args))
+    cap = capsys.readouterr()
+    return code, cap.out, cap.err
+
+
+def test_good_scenario_writes_everything(tmp_path: Path, capsys) -> None:
+    sc = tmp_path / "s.toml"
+    sc.write_text(GOOD)
+    out = tmp_path / "out"
+    code, _, err = _run(capsys, "simulate", str(sc), "--out", str(out))
+    assert code == 0, err
+    df = pd.read_csv(out / "trajectory.csv")
+    assert list(df.columns[: len(REQUIRED_COLUMNS)]) == REQUIRED_COLUMNS
+    assert len(df) == 2001
+    summary = json.loads((out / "summary.json").read_text())
+    for key in (
+        "steady_speed_m_s",
+        "time_to_two_thirds_steady_s",
+        "distance_m",
+        "final_pose",
+        "motor_energy_J",
+        "resistance_energy_J",
+    ):
+        assert key in summary
+    for png in ("speeds.png", "path.png", "wheels.png"):
+        assert (out / png).stat().st_size > 1000
+    # Consistency with physics, not with the code: distance = integral of speed, and the
+    # motor work splits into kinetic energy and resistance losses (energy balance).
+    dist = np.trapezoid(np.hypot(df.vx, df.vy), df.t)
+    assert summary["distance_m"] == pytest.approx(dist, rel=1e-9)
+    assert summary["motor_energy_J"] == pytest.approx(
+        summary["kinetic_energy_change_J"] + summary["resistance_energy_J"], rel=1e-5
+    )
+
+
+def test_paper_model_switch(tmp_path: Path, capsys) -> None:
+    sc = tmp_path / "s.toml"
+    sc.write_text(GOOD.replace("roller_angle_deg = 45.0", "roller_angle_deg = 40.0"))
+    code, _, err = _run(
+        capsys, "simulate", str(sc), "--out", str(tmp_path / "o"), "--model", "paper"
+    )
+    assert code == 0, err
+    s = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert s["model"] == "paper"
+    # printed model at 40 deg: vx' = R (4M - 4Mc) / (4 (A + D)) with 4 (A + D) / R^2 =
+    # m / (2 sin^2 d) + 4 J1 / R^2 (eq. 28): initial acceleration from rest (DESIGN.md 3)
+    df = pd.read_csv(tmp_path / "o" / "trajectory.csv")
+    m_eff = 6.6 / (2 * math.sin(math.radians(40)) ** 2) + 4 * 5e-4 / 0.05**2
+    from mecanum import surface_preset
+
+    f0 = surface_preset("concrete").rolling_F0
+    a0 = 4 * (0.1 - f0 * 16.17 * 0.05) / 0.05 / m_eff
+    assert df.vx[1] / 0.001 == pytest.approx(a0, rel=1e-3)
+
+
+BAD = {
+    "unknown top key": (GOOD + "\nspeed = 3\n", "speed"),
+    "unknown vehicle key": (
+        GOOD.replace('preset = "paper-table-1"', 'preset = "paper-table-1"\nmas_kg = 6'),
+        "mas_kg",
+    ),
+    "negative mass": (
+        GOOD.replace("roller_angle_deg = 45.0", "roller_angle_deg = 45.0\nmass_kg = -1.0"),
+        "mass_kg",
+    ),
+    "roller angle 95": (GOOD.replace("45.0", "95.0"), "roller_angle_deg"),
+    "three angles": (GOOD.replace("45.0", "[40.0, 45.0, 50.0]"), "roller_angle_deg"),
+    "nan torque": (GOOD.replace("[0.1, 0.1, 0.1, 0.1]", "[0.1, nan, 0.1, 0.1]"), "torques_Nm"),
+    "three torques": (GOOD.replace("[0.1, 0.1, 0.1, 0.1]", "[0.1, 0.1, 0.1]"), "torques_Nm"),
+    "dt not dividing": (GOOD.replace("dt_s = 0.001", "dt_s = 0.0007"), "dt_s"),
+    "dt too large": (GOOD.replace("dt_s = 0.001", "dt_s = 0.5"), "dt_s"),
+    "unknown surface": (GOOD.replace('preset = "concrete"', 'preset = "ice"'), "ice"),
+    "unknown model": (GOOD.replace('model = "exact"', 'model = "magic"'), "model"),
+    "bad toml": ("model = = 3", "TOML"),
+    "drive both": (GOOD + "\n[[drive.schedule]]\nt_s = 0.0\ntorques_Nm = [0,0,0,0]\n", "drive"),
+    "paper model per-wheel angles": (
+        GOOD.replace('model = "exact"', 'model = "paper"').replace(
+            "45.0", "[40.0, 45.0, 45.0, 40.0]"
+        ),
+        "roller_angle_deg",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_bad_scenarios_one_line_exit_2_nothing_written(case: str, tmp_path: Path, capsys) -> None:
+    text, must_name = BAD[case]
+    sc = tmp_path / "bad.toml"
+    sc.write_text(text)
+    out = tmp_path / "out"
+    code, _, err = _run(capsys, "simulate", str(sc), "--out", str(out))
+    assert code == 2
+    lines = [ln for ln in err.strip().splitlines() if ln.strip()]
+    assert len(lines) == 1, err
+    assert lines[0].startswith("error:")
+    assert must_name in lines[0]
+    assert "Traceback" not in err
+    assert not out.exists()
+    assert not any(p.name.endswith(".staging") for p in tmp_path.iterdir())
+
+
+def test_missing_file_and_bad_flags(tmp_path: Path, capsys) -> None:
+    code, _, err = _run(
+        capsys, "simulate", str(tmp_path / "nope.toml"), "--out", str(tmp_path / "o")
+    )
+    assert code == 2 and "nope.toml" in err and len(err.strip().splitlines()) == 1
+    sc = tmp_path / "s.toml"
+    sc.write_text(GOOD)
+    code, _, err = _run(
+        capsys, "simulate", str(sc), "--out", str(tmp_path / "o"), "--model", "fast"
+    )
+    assert code == 2 and "--model" in err
+    code, _, err = _run(capsys, "simulate", str(sc))
+    assert code == 2 and "--out" in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_failed_run_keeps_previous_output(tmp_path: Path, capsys) -> None:
+    """A failing re-run into the same folder leaves the earlier results untouched."""
+    sc = tmp_path / "s.toml"
+    sc.write_text(GOOD)
+    out = tmp_path / "out"
+    assert _run(capsys, "simulate", str(sc), "--out", str(out))[0] == 0
+    before = (out / "summary.json").read_bytes()
+    sc.write_text(GOOD.replace("45.0", "95.0"))
+    assert _run(capsys, "simulate", str(sc), "--out", str(out))[0] == 2
+    assert (out / "summary.json").read_bytes() == before
+
+
+def test_console_script_and_help() -> None:
+    """The installed command works in a fresh process, and every command has help."""
+    for args in (
+        ["--help"],
+        ["simulate", "--help"],
+        ["identify", "--help"],
+        ["track", "--help"],
+        ["study", "--help"],
+        ["reproduce", "--help"],
+    ):
+        proc = subprocess.run(
+            [sys.executable, "-m", "mecanum", *args], capture_output=True, text=True, timeout=120
+        )
+        assert proc.returncode == 0, (args, proc.stderr)
+        assert "Usage" in proc.stdout
+    proc = subprocess.run(
+        [sys.executable, "-m", "mecanum", "--version"], capture_output=True, text=True, timeout=60
+    )
+    assert proc.returncode == 0 and proc.stdout.startswith("mecanum ")
+
+
+@pytest.mark.parametrize(
+    "example",
+    sorted(p.name for p in (ROOT / "examples").glob("*.toml") if not p.name.startswith("track_")),
+)
+def test_every_example_scenario_runs(example: str, tmp_path: Path, capsys) -> None:
+    code, _, err = _run(
+        capsys, "simulate", str(ROOT / "examples" / example), "--out", str(tmp_path / "o")
+    )
+    assert code == 0, err
+    s = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert not s["slip_predicted"]

@@ -1,0 +1,413 @@
+"""The exact planar model (DESIGN.md section 3) against independent physics.
+
+* an independent Newton-Euler derivation (rigid body + wheel spin + constraint forces along
+  the roller axes, solved as one augmented linear system) compared with the compiled
+  right-hand side ``mecanum.dynamics.kernel.deriv`` at random states, torques, layouts;
+* the closed forms of DESIGN.md 3 for straight motion under equal torques: steady speed
+  v* = (M / (P R) - F0) / K and time constant tau = (m + 4 J1 / R^2) / (4 K P), independent
+  of the roller angle (30..60 deg, and per-wheel angles);
+* energy: with no resistance the torques' work equals the change of kinetic energy
+  (the Coriolis term does no work);
+* symmetry: mirrored torques give mirrored paths; the lateral, rotation and diagonal
+  patterns of DESIGN.md 2.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import simpson
+
+from conftest import frictionless_surface
+from mecanum.drive import TorqueSchedule
+from mecanum.dynamics import kernel as K
+from mecanum.simulate import prepare, simulate
+from mecanum.surface import SURFACE_PRESETS, Surface
+from mecanum.vehicle import G_STANDARD, HANDEDNESS, Vehicle, Wheel, paper_table_1
+
+CONCRETE = SURFACE_PRESETS["concrete"]
+
+
+# ---- independent Newton-Euler reference ----------------------------------------------------
+def newton_euler_accel(
+    veh: Vehicle,
+    state: np.ndarray,
+    torques: np.ndarray,
+    surface: Surface,
+    external_force: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Body accelerations (vx_dot, vy_dot, omega_dot) and the four roller-axis forces.
+
+    Unknowns a = (ax, ay, alpha), phi_ddot (4), lambda (4): the floor pushes wheel i with
+    lambda_i gamma_i, gamma_i = (cos d_i, s_i sin d_i) (a massless roller, free about its
+    axis, transmits no in-plane force across it). Equations, in the body frame B:
+
+    * Newton (body + wheels, mass m), rotating frame: m (a - omega (vy, -vx)) = sum f_i + F;
+    * Euler about C: I_C alpha = sum (x_i f_iy - y_i f_ix) + Mz;
+    * wheel spin about the axle: J1_i phi_ddot_i = M_i - M_res_i - R_i f_ix (the floor force
+      acts R_i below the axle);
+    * no slip along the roller axis, differentiated (gamma_i, x_i, y_i fixed in B):
+      gamma_i . ((ax - alpha y_i, ay + alpha x_i) - (R_i phi_ddot_i, 0)) = 0.
+
+    The rolling resistance M_res_i = P_i R_i (K v_i + F0 sign v_i) uses the wheel's rolling
+    speed v_i = R_i phi_dot_i from the same constraint (v_i must be outside the stiction band).
+    """
+    vx, vy, om = state[3:]
+    m = veh.mass_kg
+    a_mat = np.zeros((11, 11))
+    rhs = np.zeros(11)
+    f_ext = np.zeros(3) if external_force is None else external_force
+    # rows 0..2: Newton-Euler of the body (unknown order: ax, ay, alpha, phidd 1..4, lam 1..4)
+    a_mat[0, 0] = m
+    a_mat[1, 1] = m
+    a_mat[2, 2] = veh.yaw_inertia_kgm2
+    rhs[0] = m * om * vy + f_ext[0]
+    rhs[1] = -m * om * vx + f_ext[1]
+    rhs[2] = f_ext[2]
+    for i, w in enumerate(veh.wheels):
+        g = w.roller_axis
+        a_mat[0, 7 + i] = -g[0]
+        a_mat[1, 7 + i] = -g[1]
+        a_mat[2, 7 + i] = -(w.x_m * g[1] - w.y_m * g[0])
+        # wheel spin
+        hub = np.array([vx - om * w.y_m, vy + om * w.x_m])
+        v_roll = hub[0] + g[1] * hub[1] / g[0]  # from gamma . (hub - (v_roll, 0)) = 0
+        m_res = (
+            w.load_N
+            * w.radius_m
+            * (surface.rolling_K_s_per_m * v_roll + surface.rolling_F0 * np.sign(v_roll))
+        )
+        a_mat[3 + i, 3 + i] = w.spin_inertia_kgm2
+        a_mat[3 + i, 7 + i] = w.radius_m * g[0]
+        rhs[3 + i] = torques[i] - m_res
+        # differentiated constraint
+        a_mat[7 + i, 0] = g[0]
+        a_mat[7 + i, 1] = g[1]
+        a_mat[7 + i, 2] = -g[0] * w.y_m + g[1] * w.x_m
+        a_mat[7 + i, 3 + i] = -g[0] * w.radius_m
+    sol = np.linalg.solve(a_mat, rhs)
+    return sol[:3], sol[7:]
+
+
+def _kernel_accel(veh, surface, state, torques, slope=0.0):
+    _, p, _ = prepare(veh, surface, "exact", 1e-3, slope)
+    ds = np.empty(6)
+    K.deriv(np.asarray(state, float), np.asarray(torques, float), p, ds)
+    return ds, float(p[K.IEPS])
+
+
+def _random_vehicle(rng: np.random.Generator, irregular: bool) -> Vehicle:
+    """Random parameters; ``irregular`` moves each wheel off the rectangle (any layout)."""
+    rho, l_ = rng.uniform(0.1, 0.6, 2)
+    corners = [(rho, l_), (rho, -l_), (-rho, l_), (-rho, -l_)]
+    wheels = []
+    for i, (x, y) in enumerate(corners):
+        if irregular:
+            x += rng.uniform(-0.08, 0.08)
+            y += rng.uniform(-0.08, 0.08)
+        wheels.append(
+            Wheel(
+                x_m=float(x),
+                y_m=float(y),
+                radius_m=float(rng.uniform(0.03, 0.15) if irregular else 0.06),
+                spin_inertia_kgm2=float(rng.uniform(1e-4, 5e-3)),
+                roller_angle_rad=math.radians(rng.uniform(20.0, 70.0)),
+                handedness=HANDEDNESS[i],
+                load_N=float(rng.uniform(10.0, 40.0)),
+            )
+        )
+    return Vehicle(
+        wheels=tuple(wheels),  # type: ignore[arg-type]
+        mass_kg=float(rng.uniform(3.0, 30.0)),
+        yaw_inertia_kgm2=float(rng.uniform(0.2, 3.0)),
+    )
+
+
+@pytest.mark.parametrize("irregular", [False, True])
+def test_kernel_matches_newton_euler_without_resistance(irregular):
+    """deriv == independent Newton-Euler solution at random states and torques (K = F0 = 0)."""
+    rng = np.random.default_rng(7 if irregular else 3)
+    surf = frictionless_surface()
+    for _ in range(60):
+        veh = _random_vehicle(rng, irregular)
+        state = np.concatenate([rng.uniform(-5, 5, 2), rng.uniform(-3, 3, 1), rng.normal(0, 1, 3)])
+        torques = rng.normal(0.0, 0.5, 4)
+        ref, _ = newton_euler_accel(veh, state, torques, surf)
+        ds, _ = _kernel_accel(veh, surf, state, torques)
+        scale = np.abs(ref).max() + 1e-3
+        np.testing.assert_allclose(ds[3:], ref, rtol=0, atol=1e-10 * scale)
+        # kinematics of the pose (paper eq. 10)
+        c, s = math.cos(state[2]), math.sin(state[2])
+        np.testing.assert_allclose(
+            ds[:3],
+            [state[3] * c - state[4] * s, state[3] * s + state[4] * c, state[5]],
+            atol=1e-14,
+        )
+
+
+def test_kernel_matches_newton_euler_with_rolling_resistance_and_slope():
+    """Same, with K v + F0 resistance (wheel speeds outside the stiction band) and gravity on
+    a slope falling along +x (force m g sin a, loads P cos a)."""
+    rng = np.random.default_rng(11)
+    surf = Surface("test", 0.05, 0.08, 0.5, 0.5)
+    n_checked = 0
+    while n_checked < 40:
+        veh = _random_vehicle(rng, irregular=True)
+        state = np.concatenate([[0, 0, 0.3], rng.normal(0, 1.0, 3)])
+        torques = rng.normal(0.0, 0.5, 4)
+        slope = float(rng.uniform(0.0, 0.2))
+        ds, eps = _kernel_accel(veh, surf, state, torques, slope)
+        rates = np.array(
+            [
+                (state[3] - state[5] * w.y_m)
+                + w.roller_axis[1] / w.roller_axis[0] * (state[4] + state[5] * w.x_m)
+                for w in veh.wheels
+            ]
+        )
+        if np.min(np.abs(rates)) < 10 * eps:
+            continue
+        loaded = veh.with_loads(veh.loads_N * math.cos(slope))
+        f_ext = np.array([veh.mass_kg * G_STANDARD * math.sin(slope), 0.0, 0.0])
+        ref, _ = newton_euler_accel(loaded, state, torques, surf, f_ext)
+        np.testing.assert_allclose(ds[3:], ref, rtol=0, atol=1e-10 * (np.abs(ref).max() + 1e-3))
+        n_checked += 1
+
+
+def test_contact_forces_match_newton_euler_constraint_forces():
+    """The Trajectory's floor force per wheel (along / across its rolling direction) equals
+    lambda_i gamma_i of the independent Newton-Euler solution, along a turning run."""
+    veh = paper_table_1(np.array([40.0, 40.0, 50.0, 50.0]))
+    surf = frictionless_surface()
+    torques = np.array([0.2, -0.1, 0.3, 0.15])
+    tr = simulate(veh, surf, torques, 2.0, 1e-3, initial=[0, 0, 0, 0.3, 0.1, 0.5])
+    for n in (0, 500, 1999):
+        state = np.concatenate([tr.pose[n], tr.twist[n]])
+        _, lam = newton_euler_accel(veh, state, torques, surf)
+        expected = np.array([lam_i * w.roller_axis for lam_i, w in zip(lam, veh.wheels)])
+        np.testing.assert_allclose(tr.contact_force[n], expected, rtol=1e-9, atol=1e-12)
+
+
+# ---- closed forms of straight motion (DESIGN.md 3) ---------------------------------------
+def _straight_closed_form(veh: Vehicle, surf: Surface, torque: float, t: np.ndarray):
+    """v(t) = v* (1 - exp(-t / tau)), v* = (M/(P R) - F0)/K, tau = (m + 4 J1/R^2)/(4 K P)."""
+    p = float(veh.loads_N[0])
+    r = float(veh.radii_m[0])
+    j1 = float(veh.spin_inertias_kgm2[0])
+    k, f0 = surf.rolling_K_s_per_m, surf.rolling_F0
+    v_star = (torque / (p * r) - f0) / k
+    tau = (veh.mass_kg + 4.0 * j1 / r**2) / (4.0 * k * p)
+    return v_star * (1.0 - np.exp(-t / tau)), v_star, tau
+
+
+@pytest.mark.parametrize(
+    "angles_deg",
+    [30.0, 37.5, 45.0, 52.5, 60.0, (30.0, 30.0, 55.0, 55.0), (60.0, 60.0, 35.0, 35.0)],
+)
+def test_straight_run_closed_form_independent_of_roller_angle(angles_deg):
+    """Equal torques from rest: vx(t) = v* (1 - exp(-t/tau)) for every roller angle (also
+    front/rear pairs with different angles, which keep the left-right symmetry), vy = omega
+    = 0. With the concrete preset and 0.1 N m: v* = 1.17 m/s (paper section 3)."""
+    veh = paper_table_1(roller_angle_deg=np.broadcast_to(angles_deg, (4,)))
+    tr = simulate(veh, CONCRETE, [0.1] * 4, 25.0, 1e-3, record_every=10)
+    ref, v_star, tau = _straight_closed_form(veh, CONCRETE, 0.1, tr.t)
+    assert v_star == pytest.approx(1.17, rel=1e-9)
+    np.testing.assert_allclose(tr.vx, ref, rtol=0, atol=1e-9 * v_star)
+    np.testing.assert_allclose(tr.vy, 0.0, atol=1e-12)
+    np.testing.assert_allclose(tr.omega, 0.0, atol=1e-12)
+    np.testing.assert_allclose(tr.Y, 0.0, atol=1e-12)
+    # distance: integral of v = v* (t - tau (1 - exp(-t/tau)))
+    x_ref = v_star * (tr.t - tau * (1.0 - np.exp(-tr.t / tau)))
+    np.testing.assert_allclose(tr.X, x_ref, rtol=0, atol=1e-8 * x_ref[-1])
+
+
+def test_time_constant_from_a_fit():
+    """A least-squares fit of v* (1 - exp(-t/tau)) to the simulated speed recovers the closed
+    forms (fit by scipy.optimize.curve_fit, independent of the model's matrices)."""
+    from scipy.optimize import curve_fit
+
+    veh = paper_table_1(40.0)
+    tr = simulate(veh, CONCRETE, [0.12] * 4, 30.0, 1e-3, record_every=20)
+    _, v_star, tau = _straight_closed_form(veh, CONCRETE, 0.12, tr.t)
+    (v_fit, tau_fit), _ = curve_fit(
+        lambda t, a, b: a * (1 - np.exp(-t / b)), tr.t, tr.vx, p0=(1, 1)
+    )
+    assert v_fit == pytest.approx(v_star, rel=1e-8)
+    assert tau_fit == pytest.approx(tau, rel=1e-7)
+    assert tau == pytest.approx(7.4 / (4 * CONCRETE.rolling_K_s_per_m * 16.17), rel=1e-12)
+
+
+# ---- energy --------------------------------------------------------------------------
+def test_work_of_torques_equals_kinetic_energy_change():
+    """K = F0 = 0: int sum_i M_i phi_dot_i dt = KE(T) - KE(0), KE = 1/2 m |v|^2 +
+    1/2 I_C omega^2 + sum 1/2 J1 phi_dot_i^2 (body + wheels), for unequal, time-varying
+    torques with rotation. The Coriolis term of the body-frame equations does no work."""
+    veh = paper_table_1(50.0)
+    times = np.array([0.0, 1.0, 2.0, 3.0, 4.0])
+    torques = np.array(
+        [
+            [0.10, -0.05, 0.20, 0.02],
+            [0.30, 0.10, -0.10, 0.15],
+            [-0.20, 0.25, 0.05, -0.10],
+            [0.05, -0.15, 0.30, 0.10],
+            [0.00, 0.10, -0.05, 0.20],
+        ]
+    )
+    tr = simulate(
+        veh,
+        frictionless_surface(),
+        TorqueSchedule(times, torques),
+        4.0,
+        1e-3,
+        method="reference",
+        initial=[0, 0, 0, 0.2, -0.1, 0.8],
+    )
+    # kinetic energy from its definition (not from the model's mass matrix)
+    v2 = tr.vx**2 + tr.vy**2
+    ke = 0.5 * veh.mass_kg * v2 + 0.5 * veh.yaw_inertia_kgm2 * tr.omega**2
+    ke = ke + 0.5 * np.sum(veh.spin_inertias_kgm2 * tr.wheel_rates**2, axis=1)
+    np.testing.assert_allclose(tr.kinetic_energy, ke, rtol=1e-12)
+    # work: Simpson per segment between torque knots (the power is smooth inside each)
+    power = tr.motor_power
+    work = 0.0
+    for a, b in zip(times[:-1], times[1:]):
+        sel = (tr.t >= a - 1e-12) & (tr.t <= b + 1e-12)
+        work += simpson(power[sel], x=tr.t[sel])
+    d_ke = ke[-1] - ke[0]
+    assert abs(d_ke) > 0.05  # a real manoeuvre
+    assert work == pytest.approx(d_ke, rel=1e-9, abs=1e-11)
+    assert np.ptp(tr.psi) > 1.0  # it turned
+
+
+def test_energy_balance_with_rolling_resistance():
+    """Concrete: work of the torques minus the energy lost to rolling resistance equals the
+    change of kinetic energy, int sum_i (M_i - M_res_i) phi_dot_i dt = dKE (the roller-axis
+    constraint forces do no work: the contact point does not slip along them). Turning run
+    with a wheel passing through zero rolling speed (the curved example's torques)."""
+    veh = paper_table_1(45.0)
+    times = np.array([0.0, 4.0, 5.0, 8.0])
+    torques = np.array(
+        [
+            [0.095, 0.105, 0.095, 0.105],
+            [0.095, 0.105, 0.095, 0.105],
+            [0.09, 0.115, 0.09, 0.115],
+            [0.11, 0.11, 0.11, 0.11],
+        ]
+    )
+    tr = simulate(
+        veh,
+        CONCRETE,
+        TorqueSchedule(times, torques),
+        10.0,
+        1e-3,
+        method="reference",
+        initial=[0, 0, 0, 0.3, 0, 0],
+    )
+    assert not np.any(tr.stuck)
+    net = tr.motor_power - tr.resistance_power
+    work = 0.0
+    for a, b in zip([0.0, 4.0, 5.0, 8.0], [4.0, 5.0, 8.0, 10.0]):
+        sel = (tr.t >= a - 1e-12) & (tr.t <= b + 1e-12)
+        work += simpson(net[sel], x=tr.t[sel])
+    ke = tr.kinetic_energy
+    assert tr.cumulative(tr.resistance_power)[-1] > 1.0  # resistance matters here
+    assert work == pytest.approx(ke[-1] - ke[0], rel=1e-6, abs=1e-8)
+
+
+# ---- symmetry and the torque patterns of DESIGN.md 2 -----------------------------------
+def _mirror_torques(m: np.ndarray) -> np.ndarray:
+    """Left-right mirror: wheels 1 <-> 2 and 3 <-> 4."""
+    return m[..., [1, 0, 3, 2]]
+
+
+def test_mirrored_torques_give_mirrored_path():
+    """Mirror symmetry of the standard layout about the x axis: torques mirrored between the
+    left and right wheels give (X, Y, psi) -> (X, -Y, -psi) (and vy, omega -> -vy, -omega)."""
+    veh = paper_table_1(45.0)
+    times = np.array([0.0, 2.0, 4.0, 6.0])
+    m = np.array(
+        [[0.11, 0.16, 0.12, 0.18], [0.2, 0.12, 0.19, 0.1], [0.15, 0.15, 0.2, 0.1], [0.1] * 4]
+    )
+    a = simulate(veh, CONCRETE, TorqueSchedule(times, m), 6.0, 1e-3, initial=[0, 0, 0, 0.5, 0, 0])
+    b = simulate(
+        veh,
+        CONCRETE,
+        TorqueSchedule(times, _mirror_torques(m)),
+        6.0,
+        1e-3,
+        initial=[0, 0, 0, 0.5, 0, 0],
+    )
+    assert np.ptp(a.psi) > 0.05 and np.ptp(a.Y) > 0.05
+    np.testing.assert_allclose(b.X, a.X, atol=1e-10)
+    np.testing.assert_allclose(b.Y, -a.Y, atol=1e-10)
+    np.testing.assert_allclose(b.psi, -a.psi, atol=1e-10)
+    np.testing.assert_allclose(b.vy, -a.vy, atol=1e-10)
+    np.testing.assert_allclose(b.omega, -a.omega, atol=1e-10)
+
+
+def test_initial_heading_rotates_the_path():
+    """Isotropy of the floor: starting at heading psi0 (and position P0) instead of 0 gives the
+    same body-frame motion and the world path rotated by psi0 about the start (eq. 10)."""
+    veh = paper_table_1(np.array([40.0, 40.0, 50.0, 50.0]))
+    m = [0.09, 0.14, 0.1, 0.13]
+    a = simulate(veh, CONCRETE, m, 5.0, 1e-3, initial=[0, 0, 0, 0.2, 0.1, 0.3])
+    psi0, x0, y0 = 0.7, 1.5, -2.0
+    b = simulate(veh, CONCRETE, m, 5.0, 1e-3, initial=[x0, y0, psi0, 0.2, 0.1, 0.3])
+    np.testing.assert_allclose(b.twist, a.twist, atol=1e-12)
+    c, s_ = math.cos(psi0), math.sin(psi0)
+    np.testing.assert_allclose(b.X, x0 + c * a.X - s_ * a.Y, atol=1e-10)
+    np.testing.assert_allclose(b.Y, y0 + s_ * a.X + c * a.Y, atol=1e-10)
+    np.testing.assert_allclose(b.psi, a.psi + psi0, atol=1e-12)
+
+
+@pytest.mark.parametrize("delta_deg", [30.0, 45.0, 60.0])
+def test_lateral_pattern_moves_sideways(delta_deg):
+    """(-M, +M, +M, -M): J^T M = (0, 4 t M / R, 0), so the vehicle moves along +y only, with
+    no yaw and no vx; from rest, frictionless, vy(t) = 4 t M t_time / (R m_y) with
+    m_y = m + 4 J1 t^2 / R^2 (t = tan d), exactly linear in time."""
+    veh = paper_table_1(delta_deg)
+    m = 0.15
+    tr = simulate(veh, frictionless_surface(), [-m, m, m, -m], 2.0, 1e-3)
+    tan = math.tan(math.radians(delta_deg))
+    r, j1 = 0.05, float(veh.spin_inertias_kgm2[0])
+    m_y = veh.mass_kg + 4 * j1 * tan**2 / r**2
+    np.testing.assert_allclose(tr.vy, 4 * tan * m / (r * m_y) * tr.t, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(tr.vx, 0.0, atol=1e-13)
+    np.testing.assert_allclose(tr.omega, 0.0, atol=1e-13)
+    np.testing.assert_allclose(tr.X, 0.0, atol=1e-13)
+    # on concrete too: sideways only
+    tc = simulate(veh, CONCRETE, [-m, m, m, -m], 5.0, 1e-3)
+    assert tc.Y[-1] > 0.1
+    np.testing.assert_allclose(tc.X, 0.0, atol=1e-12)
+    np.testing.assert_allclose(tc.psi, 0.0, atol=1e-12)
+
+
+def test_rotation_pattern_turns_on_the_spot(paper_vehicle):
+    """(-M, M, -M, M): J^T M = (0, 0, 4 L M / R), L = l + rho tan d: pure yaw, the centre does
+    not move; frictionless from rest, omega = 4 L M t / (R I_eff), I_eff = I_C + 4 J1 L^2/R^2."""
+    m = 0.12
+    tr = simulate(paper_vehicle, frictionless_surface(), [-m, m, -m, m], 2.0, 1e-3)
+    lever = 0.28 + 0.30 * 1.0
+    i_eff = paper_vehicle.yaw_inertia_kgm2 + 4 * float(paper_vehicle.spin_inertias_kgm2[0]) * (
+        lever**2 / 0.05**2
+    )
+    np.testing.assert_allclose(tr.omega, 4 * lever * m / (0.05 * i_eff) * tr.t, rtol=1e-12)
+    np.testing.assert_allclose(tr.pose[:, :2], 0.0, atol=1e-13)
+    np.testing.assert_allclose(tr.twist[:, :2], 0.0, atol=1e-13)
+    tc = simulate(paper_vehicle, CONCRETE, [-m, m, -m, m], 5.0, 1e-3)
+    assert tc.psi[-1] > 0.1
+    np.testing.assert_allclose(tc.pose[:, :2], 0.0, atol=1e-12)
+
+
+def test_diagonal_pattern_at_45_deg(paper_vehicle, concrete):
+    """(0, M, M, 0) at 45 deg: J^T M = (2M/R)(1, 1, 0) and, at 45 deg, equal inertia along x
+    and y, so the centre moves along the 45 deg diagonal; wheels 1 and 4 do not roll
+    (R phi_dot_1 = vx - vy - L omega = 0)."""
+    for surf in (frictionless_surface(), concrete):
+        tr = simulate(paper_vehicle, surf, [0.0, 0.15, 0.15, 0.0], 5.0, 1e-3)
+        assert tr.X[-1] > 0.1
+        np.testing.assert_allclose(tr.vx, tr.vy, rtol=1e-10, atol=1e-13)
+        np.testing.assert_allclose(tr.X, tr.Y, rtol=1e-10, atol=1e-13)
+        np.testing.assert_allclose(tr.omega, 0.0, atol=1e-12)
+        np.testing.assert_allclose(tr.wheel_rates[:, [0, 3]], 0.0, atol=1e-10)
