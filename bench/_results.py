@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
+
+from mecanum.io import atomic_write_json
 
 RESULTS = Path(__file__).resolve().with_name("results.json")
 
@@ -20,9 +20,4 @@ def merge_results(key: str, section: dict[str, Any]) -> Path:
         except json.JSONDecodeError:
             data = {}
     data[key] = section
-    fd, tmp = tempfile.mkstemp(dir=RESULTS.parent, suffix=".tmp")
-    with os.fdopen(fd, "w") as fh:
-        json.dump(data, fh, indent=1, sort_keys=True)
-        fh.write("\n")
-    os.replace(tmp, RESULTS)
-    return RESULTS
+    return atomic_write_json(RESULTS, data)

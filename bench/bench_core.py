@@ -24,7 +24,10 @@ Run: ``python bench/bench_core.py`` (about 1 minute).
 
 from __future__ import annotations
 
-import json
+import sys as _sys
+from pathlib import Path as _Path
+
+_sys.path.insert(0, str(_Path(__file__).resolve().parent))
 import os
 import platform
 import statistics
@@ -32,15 +35,14 @@ import subprocess
 import sys
 import tempfile
 import time
-from pathlib import Path
 
 import numba as nb
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from _results import merge_results  # noqa: E402
 from mecanum.drive import TorqueSchedule
 from mecanum.dynamics import kernel as K
-from mecanum.io import atomic_write_json
 from mecanum.simulate import prepare, simulate, simulate_batch
 from mecanum.surface import SURFACE_PRESETS
 from mecanum.vehicle import paper_table_1
@@ -245,10 +247,7 @@ def main() -> dict:
         },
     }
     _print_table(res)
-    path = Path(__file__).with_name("results.json")
-    data = json.loads(path.read_text()) if path.exists() else {}
-    data["core"] = res
-    atomic_write_json(path, data)
+    merge_results("core", res)
     return res
 
 

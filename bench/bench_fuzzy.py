@@ -12,15 +12,18 @@ Run: ``python bench/bench_fuzzy.py`` (about 20 s).
 
 from __future__ import annotations
 
-import json
+import sys as _sys
+from pathlib import Path as _Path
+
+_sys.path.insert(0, str(_Path(__file__).resolve().parent))
 import platform
 import time
 import warnings
-from pathlib import Path
 
 import numba as nb
 import numpy as np
 
+from _results import merge_results  # noqa: E402
 from mecanum.control.fuzzy import (
     FuzzySystem,
     FuzzyVariable,
@@ -28,7 +31,6 @@ from mecanum.control.fuzzy import (
     rule_table,
 )
 from mecanum.control.fuzzy_kernel import evaluate_flat
-from mecanum.io import atomic_write_json
 
 # ---- the system (paper section 4 shape: error 5 terms, d_error 3 terms, 4 x 7 outputs) ---
 E_TERMS = {
@@ -247,10 +249,7 @@ def main() -> dict:
         "max_abs_diff_N_m": {"exact_vs_skfuzzy": diff_exact, "sampled_vs_skfuzzy": diff_sampled},
         "design_md_baseline_us": {"skfuzzy": 4800.0, "numba_mamdani": 1.2},
     }
-    path = Path(__file__).with_name("results.json")
-    data = json.loads(path.read_text()) if path.exists() else {}
-    data["fuzzy"] = res
-    atomic_write_json(path, data)
+    merge_results("fuzzy", res)
     return res
 
 

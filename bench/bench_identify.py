@@ -7,18 +7,21 @@ the whole identification of the shipped synthetic data set.
 
 from __future__ import annotations
 
-import json
+import sys as _sys
+from pathlib import Path as _Path
+
+_sys.path.insert(0, str(_Path(__file__).resolve().parent))
 import math
 import time
 from pathlib import Path
 
 import numpy as np
 
+from _results import merge_results  # noqa: E402
 from mecanum import SURFACE_PRESETS, paper_table_1
 from mecanum.identify import coastdown as cd
 from mecanum.identify import coastdown_energy, coastdown_model, identify, load_trials
 from mecanum.identify.synthetic import coastdown_truth_simulate
-from mecanum.io import atomic_write_json
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -62,10 +65,7 @@ def main() -> None:
         print(f"{k:48s} {v * 1e3:10.3f} ms")
     print(f"closed form vs solve_ivp: {t_ivp / t_closed:.0f}x faster; "
           f"vs mecanum.simulate: {t_sim / t_closed:.0f}x")  # fmt: skip
-    path = ROOT / "bench" / "results.json"
-    data = json.loads(path.read_text()) if path.exists() else {}
-    data["identify"] = res
-    atomic_write_json(path, data)
+    merge_results("identify", res)
 
 
 if __name__ == "__main__":

@@ -12,7 +12,10 @@ Prints the figures and merges them into bench/results.json under the key "study"
 
 from __future__ import annotations
 
-import json
+import sys as _sys
+from pathlib import Path as _Path
+
+_sys.path.insert(0, str(_Path(__file__).resolve().parent))
 import os
 import tempfile
 import time
@@ -20,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
+from _results import merge_results  # noqa: E402
 from mecanum import SURFACE_PRESETS, paper_table_1, simulate, simulate_batch
-from mecanum.io import atomic_write_json
 from mecanum.studies.errata import run_errata
 from mecanum.studies.roller_angle import run_roller_angle_study
 from mecanum.studies.sweep import SweepSpec, run_sweep
@@ -103,10 +106,7 @@ def main() -> dict:
         print(f"  sweep 256 draws, {k:26s} {v:7.2f} s")
     print(f"  roller-angle study (7 angles x 4 surfaces x 2 models, figures) {t_study:.2f} s")
     print(f"  errata report (7 errata, figures) {t_errata:.2f} s")
-    path = Path(__file__).with_name("results.json")
-    data = json.loads(path.read_text()) if path.exists() else {}
-    data["study"] = out
-    atomic_write_json(path, data)
+    merge_results("study", out)
     return out
 
 

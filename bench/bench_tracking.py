@@ -14,15 +14,18 @@ Target: <= 50 ms wall for the compiled 20 s run. Prints a table and merges
 
 from __future__ import annotations
 
-import json
+import sys as _sys
+from pathlib import Path as _Path
+
+_sys.path.insert(0, str(_Path(__file__).resolve().parent))
 import platform
 import statistics
 import time
 from pathlib import Path
 
+from _results import merge_results  # noqa: E402
 from mecanum import paper_table_1, surface_preset
 from mecanum.control import trajectories as T
-from mecanum.io import atomic_write_json
 from mecanum.tracking import CompiledRun, TrackingController, track
 
 RESULTS = Path(__file__).resolve().parent / "results.json"
@@ -73,9 +76,7 @@ def main() -> dict:
         f"speed-up compiled vs simulate() callable (fuzzy): "
         f"{res['speedup_compiled_vs_simulate_callable_fuzzy']:.1f}x"
     )
-    data = json.loads(RESULTS.read_text()) if RESULTS.exists() else {}
-    data["tracking"] = res
-    atomic_write_json(RESULTS, data)
+    merge_results("tracking", res)
     return res
 
 

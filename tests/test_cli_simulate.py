@@ -210,3 +210,49 @@ def test_every_example_scenario_runs(example: str, tmp_path: Path, capsys) -> No
     assert code == 0, err
     s = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert not s["slip_predicted"]
+
+
+def test_identified_surfaces_feed_the_simulator(tmp_path: Path, capsys) -> None:
+    """identify -> surfaces.toml -> simulate --surfaces (and a scenario naming the library):
+    the run uses the identified coefficients, and its steady speed is the closed form
+    v* = (M / (P R) - F0) / K of those coefficients (DESIGN.md 3)."""
+    import tomllib
+
+    lib = tmp_path / "lib"
+    code, _, err = _run(
+        capsys,
+        "identify",
+        str(ROOT / "examples/data/synthetic_trials.csv"),
+        "--out",
+        str(lib),
+        "--no-plots",
+        "--quiet",
+    )
+    assert code == 0, err
+    table = tomllib.loads((lib / "surfaces.toml").read_text())["surfaces"]["wood"]
+    sc = tmp_path / "s.toml"
+    sc.write_text(
+        GOOD.replace('preset = "concrete"', 'preset = "wood"').replace(
+            "duration_s = 2.0", "duration_s = 40.0"
+        )
+    )
+    out = tmp_path / "o"
+    code, _, err = _run(
+        capsys, "simulate", str(sc), "--out", str(out), "--surfaces", str(lib / "surfaces.toml")
+    )
+    assert code == 0, err
+    s = json.loads((out / "summary.json").read_text())
+    assert s["surface"]["rolling_K_s_per_m"] == pytest.approx(table["rolling_K_s_per_m"])
+    assert s["surface"]["rolling_F0"] == pytest.approx(table["rolling_F0"])
+    v_star = (0.1 / (16.17 * 0.05) - table["rolling_F0"]) / table["rolling_K_s_per_m"]
+    assert s["steady_speed_m_s"] == pytest.approx(v_star, rel=1e-3)
+    # the same library named from the scenario file
+    sc.write_text(
+        sc.read_text().replace(
+            'preset = "wood"', f'preset = "wood"\nlibrary = "{lib / "surfaces.toml"}"'
+        )
+    )
+    code, _, err = _run(capsys, "simulate", str(sc), "--out", str(tmp_path / "o2"))
+    assert code == 0, err
+    s2 = json.loads((tmp_path / "o2" / "summary.json").read_text())
+    assert s2["surface"] == s["surface"]

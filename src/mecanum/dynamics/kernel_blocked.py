@@ -1,0 +1,214 @@
+"""Blocked, SIMD-friendly RK4 for large batches (same equations as :mod:`.kernel`).
+
+The scalar kernel integrates one vehicle at a time; its step is bound by latency (one long
+chain of dependent floating-point operations). Here a block of vehicles advances one step
+together: the loop over the block's vehicles has no branches and no calls, so the compiler
+vectorises it (AVX: 4 vehicles per instruction), and the block's parameters, stored
+transposed (parameter-major), stay in cache for all steps.
+
+What the vector loop leaves out it hands back to the scalar :func:`.kernel.rk4_step`:
+
+* a vehicle near rest (any wheel centre slower than 2 v_eps at any stage), where the
+  stiction law and the stuck test apply;
+* a vehicle turning faster than the small-angle rotation covers (|omega dt| > 0.3 rad).
+
+cos/sin of the heading are carried as state and advanced by the step's rotation (the same
+Taylor series as :func:`.kernel._cos_sin_near`), renormalised every step, so that no
+library call sits in the vector loop. Results agree with the scalar kernel to rounding
+(~1e-12 relative over 10^4 steps; tested), not bitwise.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from . import kernel as K
+
+#: Vehicles per block: 64 x 106 parameters = 54 kB, in L2 with the state (our choice,
+#: measured best of 16..256 on this machine class).
+BLOCK = 64
+#: Largest heading increment per step the vector path handles [rad] (Taylor to d^10 is
+#: exact to ~1e-16 there); faster-turning vehicles take the scalar path.
+MAX_TURN_RAD = 0.3
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True, fastmath=True)
+def _rot(c, s, d):
+    """(cos, sin) of (a + d) from c = cos a, s = sin a, |d| <= MAX_TURN_RAD (Taylor)."""
+    d2 = d * d
+    cd = 1.0 - d2 * (
+        0.5 - d2 * (1.0 / 24.0 - d2 * (1.0 / 720.0 - d2 * (1.0 / 40320.0 - d2 / 3628800.0)))
+    )
+    sd = d * (
+        1.0
+        - d2
+        * (
+            1.0 / 6.0
+            - d2 * (1.0 / 120.0 - d2 * (1.0 / 5040.0 - d2 * (1.0 / 362880.0 - d2 / 39916800.0)))
+        )
+    )
+    return c * cd - s * sd, s * cd + c * sd
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True, fastmath=True)
+def _acc(P, i, vx, vy, om, g0, g1, g2):
+    """Body acceleration of vehicle i of the block while it moves (no stiction law), and
+    the square of its fastest wheel-centre speed. Same equation as kernel._accel at w = 0."""
+    a0 = om * (vy * P[K.CX0, i] - vx * P[K.CY0, i]) + g0
+    a1 = om * (vy * P[K.CX0 + 1, i] - vx * P[K.CY0 + 1, i]) + g1
+    a2 = om * (vy * P[K.CX0 + 2, i] - vx * P[K.CY0 + 2, i]) + g2
+    inv = P[K.IINV, i]
+    u2 = 0.0
+    for w in range(4):
+        v = P[K.JR0 + 3 * w, i] * vx + P[K.JR0 + 3 * w + 1, i] * vy + P[K.JR0 + 3 * w + 2, i] * om
+        sgn = min(1.0, max(-1.0, v * inv))
+        q = P[K.PRK0 + w, i] * v + P[K.PRF0 + w, i] * sgn
+        a0 -= P[K.BR0 + w, i] * q
+        a1 -= P[K.BR0 + 4 + w, i] * q
+        a2 -= P[K.BR0 + 8 + w, i] * q
+        ux = vx - om * P[K.Y0 + w, i]
+        uy = vy + om * P[K.X0 + w, i]
+        u2 = max(u2, ux * ux + uy * uy)
+    return a0, a1, a2, u2
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True, fastmath=True)
+def _g(P, i, m0, m1, m2, m3):
+    """B M + a_ext of vehicle i of the block."""
+    g0 = P[K.B0, i] * m0 + P[K.B0 + 1, i] * m1 + P[K.B0 + 2, i] * m2 + P[K.B0 + 3, i] * m3
+    g1 = P[K.B0 + 4, i] * m0 + P[K.B0 + 5, i] * m1 + P[K.B0 + 6, i] * m2 + P[K.B0 + 7, i] * m3
+    g2 = P[K.B0 + 8, i] * m0 + P[K.B0 + 9, i] * m1 + P[K.B0 + 10, i] * m2 + P[K.B0 + 11, i] * m3
+    return g0 + P[K.AE0, i], g1 + P[K.AE0 + 1, i], g2 + P[K.AE0 + 2, i]
+
+
+@nb.njit(cache=True, error_model="numpy", nogil=True, fastmath=True)
+def _vector_step(n, dt, P, S, C, Sn, MA, MB, MC, flag):
+    """One RK4 step of the n vehicles of a block (state S (6, n), heading cos/sin C, Sn),
+    torques at t, t + dt/2, t + dt in MA, MB, MC (4, n). Sets flag[i] where the vector path
+    does not apply (the caller redoes those vehicles with the scalar kernel)."""
+    h = 0.5 * dt
+    w6 = dt / 6.0
+    for i in range(n):
+        vx = S[3, i]
+        vy = S[4, i]
+        om = S[5, i]
+        c0 = C[i]
+        s0 = Sn[i]
+        g0, g1, g2 = _g(P, i, MA[0, i], MA[1, i], MA[2, i], MA[3, i])
+        a3, a4, a5, u2a = _acc(P, i, vx, vy, om, g0, g1, g2)
+        a0 = vx * c0 - vy * s0
+        a1 = vx * s0 + vy * c0
+        g0, g1, g2 = _g(P, i, MB[0, i], MB[1, i], MB[2, i], MB[3, i])
+        bvx = vx + h * a3
+        bvy = vy + h * a4
+        bom = om + h * a5
+        cb, sb = _rot(c0, s0, h * om)
+        b3, b4, b5, u2b = _acc(P, i, bvx, bvy, bom, g0, g1, g2)
+        b0 = bvx * cb - bvy * sb
+        b1 = bvx * sb + bvy * cb
+        cvx = vx + h * b3
+        cvy = vy + h * b4
+        com = om + h * b5
+        cc, sc = _rot(c0, s0, h * bom)
+        c3, c4, c5, u2c = _acc(P, i, cvx, cvy, com, g0, g1, g2)
+        cx0 = cvx * cc - cvy * sc
+        cx1 = cvx * sc + cvy * cc
+        g0, g1, g2 = _g(P, i, MC[0, i], MC[1, i], MC[2, i], MC[3, i])
+        dvx = vx + dt * c3
+        dvy = vy + dt * c4
+        dom = om + dt * c5
+        cd, sd = _rot(c0, s0, dt * com)
+        d3, d4, d5, u2d = _acc(P, i, dvx, dvy, dom, g0, g1, g2)
+        e0 = dvx * cd - dvy * sd
+        e1 = dvx * sd + dvy * cd
+        dpsi = w6 * (om + 2.0 * bom + 2.0 * com + dom)
+        S[0, i] += w6 * (a0 + 2.0 * b0 + 2.0 * cx0 + e0)
+        S[1, i] += w6 * (a1 + 2.0 * b1 + 2.0 * cx1 + e1)
+        S[2, i] += dpsi
+        S[3, i] = vx + w6 * (a3 + 2.0 * b3 + 2.0 * c3 + d3)
+        S[4, i] = vy + w6 * (a4 + 2.0 * b4 + 2.0 * c4 + d4)
+        S[5, i] = om + w6 * (a5 + 2.0 * b5 + 2.0 * c5 + d5)
+        cn, sn = _rot(c0, s0, dpsi)
+        r = 1.5 - 0.5 * (cn * cn + sn * sn)  # one Newton step of 1/sqrt: keeps c^2 + s^2 = 1
+        C[i] = cn * r
+        Sn[i] = sn * r
+        lim = 4.0 * P[K.IEPS, i] * P[K.IEPS, i]  # (2 v_eps)^2
+        turn = max(abs(h * om), abs(h * bom), abs(dt * com), abs(dpsi))
+        slow = min(min(u2a, u2b), min(u2c, u2d)) < lim
+        flag[i] = slow or turn > MAX_TURN_RAD
+
+
+@nb.njit(cache=True, error_model="numpy", nogil=True)
+def _torques_block(t, knot_t, knot_m, lo, n, left, M):
+    for i in range(n):
+        M[0, i], M[1, i], M[2, i], M[3, i] = K._torques4_side(t, knot_t, knot_m, lo + i, left)
+
+
+@nb.njit(cache=True, error_model="numpy", nogil=True)
+def _run_block(lo, hi, state0, t0, dt, n_steps, record_every, knot_t, knot_m, params, out, stuck):
+    n = hi - lo
+    P = np.ascontiguousarray(params[lo:hi].T)
+    S = np.ascontiguousarray(state0[lo:hi].T)
+    C = np.cos(S[2])
+    Sn = np.sin(S[2])
+    S0 = np.empty((6, n))
+    MA = np.empty((4, n))
+    MB = np.empty((4, n))
+    MC = np.empty((4, n))
+    flag = np.zeros(n, dtype=np.bool_)
+    held = np.zeros(n, dtype=np.bool_)
+    s_one = np.empty(6)
+    nxt = np.empty(6)
+    ws = K.workspace()
+    varying = knot_t.shape[0] > 1
+    _torques_block(t0, knot_t, knot_m, lo, n, False, MA)
+    MB[:] = MA
+    MC[:] = MA
+    for i in range(n):
+        for j in range(6):
+            out[0, lo + i, j] = S[j, i]
+    rec = 1
+    count = 0
+    for step in range(n_steps):
+        t = t0 + step * dt
+        if varying:
+            _torques_block(t, knot_t, knot_m, lo, n, False, MA)
+            _torques_block(t + 0.5 * dt, knot_t, knot_m, lo, n, False, MB)
+            _torques_block(t + dt, knot_t, knot_m, lo, n, True, MC)
+        S0[:] = S
+        _vector_step(n, dt, P, S, C, Sn, MA, MB, MC, flag)
+        for i in range(n):
+            held[i] = False
+            if flag[i]:  # redo with the scalar kernel (stiction, fast turns)
+                for j in range(6):
+                    s_one[j] = S0[j, i]
+                held[i] = K.rk4_step(s_one, t, dt, knot_t, knot_m, lo + i, params[lo + i], nxt, ws)
+                for j in range(6):
+                    S[j, i] = nxt[j]
+                C[i] = math.cos(nxt[2])
+                Sn[i] = math.sin(nxt[2])
+        count += 1
+        if count == record_every:
+            count = 0
+            for i in range(n):
+                for j in range(6):
+                    out[rec, lo + i, j] = S[j, i]
+                stuck[rec - 1, lo + i] = held[i]
+            rec += 1
+
+
+@nb.njit(cache=True, parallel=True, error_model="numpy", nogil=True)
+def rk4_batch_blocked(state0, t0, dt, n_steps, record_every, knot_t, knot_m, params, out, stuck):
+    """As :func:`.kernel.rk4_batch_parallel` (same arguments and outputs), for large
+    batches: threads over blocks of :data:`BLOCK` vehicles, SIMD within a block."""
+    n = state0.shape[0]
+    nb_ = (n + BLOCK - 1) // BLOCK
+    for b in nb.prange(nb_):
+        lo = b * BLOCK
+        hi = min(n, lo + BLOCK)
+        _run_block(
+            lo, hi, state0, t0, dt, n_steps, record_every, knot_t, knot_m, params, out, stuck
+        )
