@@ -168,6 +168,26 @@ def _rotate(x, y, ang, x0, y0):
     return x0 + c * x - s * y, y0 + s * x + c * y
 
 
+def _placed(
+    kind: str,
+    local: tuple[np.ndarray, ...],
+    ang: float,
+    x0: float,
+    y0: float,
+    closed: bool,
+    params: dict,
+    settle: float,
+) -> ReferencePath:
+    """A path given in its own frame, (x, y, dx, dy, ddx, ddy) w.r.t. its curve parameter,
+    rotated by ``ang`` [rad] and moved to (x0, y0) [m]: positions move and turn, the
+    derivatives only turn."""
+    x, y, dx, dy, ddx, ddy = local
+    xw, yw = _rotate(x, y, ang, x0, y0)
+    dxw, dyw = _rotate(dx, dy, ang, 0.0, 0.0)
+    ddxw, ddyw = _rotate(ddx, ddy, ang, 0.0, 0.0)
+    return _from_samples(kind, xw, yw, dxw, dyw, ddxw, ddyw, closed, params, settle)
+
+
 def sinusoid(
     amplitude_m: float = 0.5,
     wavelength_m: float = 5.0,
@@ -191,9 +211,6 @@ def sinusoid(
     yy = amplitude_m * np.sin(k * u)
     dx, dy = np.ones_like(u), amplitude_m * k * np.cos(k * u)
     ddx, ddy = np.zeros_like(u), -amplitude_m * k * k * np.sin(k * u)
-    xw, yw = _rotate(u, yy, heading_rad, x0_m, y0_m)
-    dxw, dyw = _rotate(dx, dy, heading_rad, 0.0, 0.0)
-    ddxw, ddyw = _rotate(ddx, ddy, heading_rad, 0.0, 0.0)
     # arc length of one wavelength (the settle length)
     m = 20001
     uu = np.linspace(0.0, wavelength_m, m)
@@ -207,7 +224,8 @@ def sinusoid(
         y0_m=y0_m,
         heading_rad=heading_rad,
     )
-    return _from_samples("sinusoid", xw, yw, dxw, dyw, ddxw, ddyw, False, params, arc)
+    local = (u, yy, dx, dy, ddx, ddy)
+    return _placed("sinusoid", local, heading_rad, x0_m, y0_m, False, params, arc)
 
 
 def line(
@@ -223,11 +241,10 @@ def line(
     _pos("reference.length_m", length_m)
     n = int(math.ceil(length_m / spacing_m)) + 1
     u = np.linspace(0.0, length_m, n)
-    xw, yw = _rotate(u, np.zeros_like(u), heading_rad, x0_m, y0_m)
-    dxw, dyw = _rotate(np.ones_like(u), np.zeros_like(u), heading_rad, 0.0, 0.0)
     z = np.zeros_like(u)
     params = dict(type="line", length_m=length_m, x0_m=x0_m, y0_m=y0_m, heading_rad=heading_rad)
-    return _from_samples("line", xw, yw, dxw, dyw, z, z, False, params, settle_arc_length_m)
+    local = (u, z, np.ones_like(u), z, z, z)
+    return _placed("line", local, heading_rad, x0_m, y0_m, False, params, settle_arc_length_m)
 
 
 def circle(
@@ -251,9 +268,6 @@ def circle(
     y = sgn * radius_m * (1.0 - np.cos(u))
     dx, dy = radius_m * np.cos(u), sgn * radius_m * np.sin(u)
     ddx, ddy = -radius_m * np.sin(u), sgn * radius_m * np.cos(u)
-    xw, yw = _rotate(x, y, heading_rad, x0_m, y0_m)
-    dxw, dyw = _rotate(dx, dy, heading_rad, 0.0, 0.0)
-    ddxw, ddyw = _rotate(ddx, ddy, heading_rad, 0.0, 0.0)
     settle = 0.5 * math.pi * radius_m if settle_arc_length_m is None else settle_arc_length_m
     params = dict(
         type="circle",
@@ -263,7 +277,8 @@ def circle(
         heading_rad=heading_rad,
         clockwise=clockwise,
     )
-    return _from_samples("circle", xw, yw, dxw, dyw, ddxw, ddyw, True, params, settle)
+    local = (x, y, dx, dy, ddx, ddy)
+    return _placed("circle", local, heading_rad, x0_m, y0_m, True, params, settle)
 
 
 def figure_eight(
@@ -287,9 +302,6 @@ def figure_eight(
     dx, dy = a * np.cos(u), b * np.cos(2 * u)
     ddx, ddy = -a * np.sin(u), -2 * b * np.sin(2 * u)
     rot = heading_rad - math.atan2(b, a)  # tangent at u = 0 is (a, b)
-    xw, yw = _rotate(x, y, rot, x0_m, y0_m)
-    dxw, dyw = _rotate(dx, dy, rot, 0.0, 0.0)
-    ddxw, ddyw = _rotate(ddx, ddy, rot, 0.0, 0.0)
     params = dict(
         type="figure_eight",
         half_width_m=a,
@@ -298,9 +310,8 @@ def figure_eight(
         y0_m=y0_m,
         heading_rad=heading_rad,
     )
-    return _from_samples(
-        "figure_eight", xw, yw, dxw, dyw, ddxw, ddyw, True, params, settle_arc_length_m
-    )
+    local = (x, y, dx, dy, ddx, ddy)
+    return _placed("figure_eight", local, rot, x0_m, y0_m, True, params, settle_arc_length_m)
 
 
 def waypoints(
