@@ -8,10 +8,13 @@ from __future__ import annotations
 
 import base64
 import html
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import pandas as pd
+
+_NUMBER_CELL = re.compile(r"<td>\s*([-+]?(?:\d[\d,]*\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*</td>")
 
 _CSS = """
 body { font-family: system-ui, -apple-system, Segoe UI, Helvetica, Arial, sans-serif;
@@ -19,8 +22,8 @@ body { font-family: system-ui, -apple-system, Segoe UI, Helvetica, Arial, sans-s
 h1 { border-bottom: 2px solid #444; padding-bottom: .2em; }
 h2 { margin-top: 2em; border-bottom: 1px solid #bbb; }
 table { border-collapse: collapse; margin: .8em 0; font-size: .9em; }
-th, td { border: 1px solid #ccc; padding: .25em .6em; text-align: right; }
-th { background: #f0f0f0; } td.text, th.text { text-align: left; }
+th, td { border: 1px solid #ccc; padding: .25em .6em; text-align: left; vertical-align: top; }
+th { background: #f0f0f0; } td.num { text-align: right; font-variant-numeric: tabular-nums; }
 figure { margin: 1em 0; } figure img { max-width: 100%; border: 1px solid #ddd; }
 figcaption { font-size: .9em; color: #555; }
 .note { background: #fff8e0; border-left: 4px solid #e0b000; padding: .5em 1em; }
@@ -57,6 +60,8 @@ class Section:
             table_id=table_id,
             classes="data",
         )
+        # numbers right-aligned, text left-aligned
+        body = _NUMBER_CELL.sub(r'<td class="num">\1</td>', body)
         self.blocks.append(f"<h3>{html.escape(caption)}</h3>\n{body}")
 
     def figure(self, png: Path, caption: str) -> None:

@@ -161,13 +161,14 @@ def _rest_weight(p, vx, vy, om):
     than v_eps, falling linearly to 0 at 2 v_eps, so that the right-hand side stays
     continuous where the vehicle leaves the band (a switch there would let an adaptive
     integrator slide along the band's edge; our choice of a linear blend)."""
+    lim = 4.0 * p[IEPS] * p[IEPS]
     u2 = 0.0
     for i in range(4):
         ux = vx - om * p[Y0 + i]
         uy = vy + om * p[X0 + i]
         u2 = max(u2, ux * ux + uy * uy)
-    if u2 >= 4.0 * p[IEPS] * p[IEPS]:  # moving: no square root on the hot path
-        return 0.0
+        if u2 >= lim:  # moving: leave at the first fast wheel, no square root
+            return 0.0
     return min(1.0, max(0.0, 2.0 - math.sqrt(u2) * p[IINV]))
 
 
