@@ -274,7 +274,7 @@ def validation_to_user_error(
             inner = getattr(ann, "__args__", None)
             model = inner[0] if inner and hasattr(inner[0], "model_fields") else ann
         names = sorted(k for k in getattr(model, "model_fields", {}) if k != "base_dir")
-        return UserInputError(loc, value, f"no such key here; allowed keys: {names}", where=where)
+        return UserInputError(loc, value, f"a known key: {', '.join(names)}", where=where)
     msg = e["msg"]
     if msg.startswith("Value error, "):
         msg = msg[len("Value error, ") :]
