@@ -24,84 +24,23 @@ import numba as nb
 import numpy as np
 
 from _results import merge_results  # noqa: E402
-from mecanum.control.fuzzy import (
-    FuzzySystem,
-    FuzzyVariable,
-    evaluate_compiled,
-    rule_table,
-)
+from mecanum.control.fuzzy import FuzzySystem, Rule, evaluate_compiled
 from mecanum.control.fuzzy_kernel import evaluate_flat
+from mecanum.control.paper_controller import paper_fuzzy_system
+from mecanum.control.skfuzzy_bridge import to_skfuzzy
 
-# ---- the system (paper section 4 shape: error 5 terms, d_error 3 terms, 4 x 7 outputs) ---
-E_TERMS = {
-    "LTN": ("trapezoidal", -0.5, -0.5, -0.3, -0.15),
-    "LTI": ("triangular", -0.3, -0.15, 0.0),
-    "KL": ("triangular", -0.15, 0.0, 0.15),
-    "LPI": ("triangular", 0.0, 0.15, 0.3),
-    "LPN": ("trapezoidal", 0.15, 0.3, 0.5, 0.5),
-}
-D_TERMS = {
-    "N": ("trapezoidal", -1.0, -1.0, -0.5, 0.0),
-    "Z": ("triangular", -0.5, 0.0, 0.5),
-    "P": ("trapezoidal", 0.0, 0.5, 1.0, 1.0),
-}
-O_TERMS = {
-    "NL": ("triangular", -0.3, -0.3, -0.2),
-    "NM": ("triangular", -0.3, -0.2, -0.05),
-    "NS": ("triangular", -0.2, -0.1, 0.0),
-    "Z": ("triangular", -0.1, 0.0, 0.1),
-    "PS": ("triangular", 0.0, 0.1, 0.2),
-    "PM": ("triangular", 0.05, 0.2, 0.3),
-    "PL": ("triangular", 0.2, 0.3, 0.3),
-}
-OUT_NAMES = list(O_TERMS)
-OUTPUTS = ["d_FL", "d_FR", "d_RL", "d_RR"]
-SKF_IN_POINTS = 201  # scikit-fuzzy input universes (every breakpoint on the grid)
-SKF_OUT_POINTS = 301  # scikit-fuzzy output universes (step 0.002 N m)
+# ---- the system: the paper's controller (section 4) as this project rebuilds it ------------
+SKF_IN_POINTS = 201  # scikit-fuzzy input universes (our choice: every breakpoint on the grid)
+SKF_OUT_POINTS = 301  # scikit-fuzzy output universes (our choice: step 0.001 N m)
+SYSTEM = paper_fuzzy_system()
+OUTPUTS = list(SYSTEM.output_names)
+OUT_STEP = float(np.ptp(SYSTEM.outputs[0].universe)) / (SKF_OUT_POINTS - 1)
 
 
-def _cell(e: str, d: str) -> tuple[str, ...]:
-    s = {"LTN": -2, "LTI": -1, "KL": 0, "LPI": 1, "LPN": 2}[e] + {"N": -1, "Z": 0, "P": 1}[d]
-
-    def term(k: int) -> str:
-        return OUT_NAMES[max(-3, min(3, k)) + 3]
-
-    return (term(s), term(-s), term(s + 1), term(1 - s))
-
-
-TABLE = {e: {d: _cell(e, d) for d in D_TERMS} for e in E_TERMS}
-
-
-def ours(**kw) -> FuzzySystem:
-    e = FuzzyVariable("error", (-0.5, 0.5), E_TERMS, unit="m")
-    d = FuzzyVariable("d_error", (-1.0, 1.0), D_TERMS, unit="m/s")
-    outs = [FuzzyVariable(n, (-0.3, 0.3), O_TERMS, unit="N m") for n in OUTPUTS]
-    return FuzzySystem([e, d], outs, rule_table("error", "d_error", TABLE, OUTPUTS), **kw)
-
-
-def skfuzzy_sim(outputs: list[str] = OUTPUTS):
-    import skfuzzy
-    from skfuzzy import control as ctrl
-
-    def var(cls, name, lo, hi, terms, n):
-        u = np.linspace(lo, hi, n)
-        v = cls(u, name)
-        for t, spec in terms.items():
-            f = skfuzzy.trimf if spec[0] == "triangular" else skfuzzy.trapmf
-            v[t] = f(u, list(spec[1:]))
-        return v
-
-    e = var(ctrl.Antecedent, "error", -0.5, 0.5, E_TERMS, SKF_IN_POINTS)
-    d = var(ctrl.Antecedent, "d_error", -1.0, 1.0, D_TERMS, SKF_IN_POINTS)
-    outs = [var(ctrl.Consequent, n, -0.3, 0.3, O_TERMS, SKF_OUT_POINTS) for n in outputs]
-    rules = [
-        ctrl.Rule(e[a] & d[b], [o[t] for o, t in zip(outs, TABLE[a][b][: len(outputs)])])
-        for a in E_TERMS
-        for b in D_TERMS
-    ]
-    # default settings (cache=True); the timed inputs are all distinct, so every call
-    # computes (cache=False would also drop skfuzzy's cached rule ordering: ~15x slower)
-    return ctrl.ControlSystemSimulation(ctrl.ControlSystem(rules))
+def _first_output_only(system: FuzzySystem) -> FuzzySystem:
+    """The same rules with only the first output (scikit-fuzzy's cost grows per output)."""
+    rules = [Rule(r.antecedent, r.consequents[:1]) for r in system.rules]
+    return FuzzySystem(system.inputs, system.outputs[:1], rules)
 
 
 @nb.njit(cache=True)
@@ -126,10 +65,20 @@ def _per_call(fn, n: int, repeats: int = 3) -> float:
 
 def main() -> dict:
     rng = np.random.default_rng(0)
-    X = np.column_stack([rng.uniform(-0.55, 0.55, 10_000), rng.uniform(-1.1, 1.1, 10_000)])
+    e_var, d_var = SYSTEM.inputs
+    # inputs over the universes and 10 % beyond them (clipped by both engines)
+    X = np.column_stack(
+        [
+            rng.uniform(1.1 * e_var.lo, 1.1 * e_var.hi, 10_000),
+            rng.uniform(1.1 * d_var.lo, 1.1 * d_var.hi, 10_000),
+        ]
+    )
+    Xc = np.column_stack(
+        [np.clip(X[:, 0], e_var.lo, e_var.hi), np.clip(X[:, 1], d_var.lo, d_var.hi)]
+    )
 
-    fs = ours()
-    fs_sampled = ours(defuzz="centroid_sampled", resolution=SKF_OUT_POINTS)
+    fs = SYSTEM
+    fs_sampled = fs.with_defuzz("centroid_sampled", resolution=SKF_OUT_POINTS)
     fa = fs.compile()
     fa_s = fs_sampled.compile()
     out = np.empty(fa.n_out)
@@ -144,28 +93,28 @@ def main() -> dict:
     fs.evaluate_batch(X[:10])
 
     # -- scikit-fuzzy -------------------------------------------------------------------------
-    sim = skfuzzy_sim()
+    sim = to_skfuzzy(fs, SKF_IN_POINTS, SKF_OUT_POINTS)
     n_skf = 150
     ref = np.empty((n_skf, 4))
 
     def skf_call(k):
-        sim.input["error"] = X[k, 0]
-        sim.input["d_error"] = X[k, 1]
+        sim.input["error"] = Xc[k, 0]
+        sim.input["d_error"] = Xc[k, 1]
         sim.compute()
         ref[k] = [sim.output[o] for o in OUTPUTS]
 
-    sim1 = skfuzzy_sim(OUTPUTS[:1])
+    sim1 = to_skfuzzy(_first_output_only(fs), SKF_IN_POINTS, SKF_OUT_POINTS)
 
     def skf1_call(k):
-        sim1.input["error"] = X[k, 0]
-        sim1.input["d_error"] = X[k, 1]
+        sim1.input["error"] = Xc[k, 0]
+        sim1.input["d_error"] = Xc[k, 1]
         sim1.compute()
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         for s_ in (sim, sim1):
-            s_.input["error"] = 0.123
-            s_.input["d_error"] = -0.321
+            s_.input["error"] = 0.123 * e_var.hi
+            s_.input["d_error"] = -0.321 * d_var.hi
             s_.compute()  # warm-up on an input not in the timed set
         t_skf = _per_call(skf_call, n_skf, repeats=1)
         t_skf1 = _per_call(skf1_call, n_skf, repeats=1)
@@ -220,10 +169,10 @@ def main() -> dict:
     print(
         f"max |exact - skfuzzy| = {diff_exact:.2e} N m; "
         f"max |centroid_sampled - skfuzzy| = {diff_sampled:.2e} N m "
-        f"(skfuzzy output grid step {0.6 / (SKF_OUT_POINTS - 1):.3g} N m)"
+        f"(skfuzzy output grid step {OUT_STEP:.3g} N m)"
     )
     res = {
-        "system": "15 rules, inputs 5 x 3 terms, 4 outputs x 7 terms (tri/trap), min/max Mamdani",
+        "system": "the paper controller (mecanum.control.paper_controller): 15 rules, inputs 5 x 3 terms, 4 outputs x 7 terms, min/max Mamdani",
         "skfuzzy_universe_points": {"inputs": SKF_IN_POINTS, "outputs": SKF_OUT_POINTS},
         "per_call_us": {
             "skfuzzy": t_skf * 1e6,
