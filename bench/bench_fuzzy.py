@@ -172,7 +172,8 @@ def main() -> dict:
         f"(skfuzzy output grid step {OUT_STEP:.3g} N m)"
     )
     res = {
-        "system": "the paper controller (mecanum.control.paper_controller): 15 rules, inputs 5 x 3 terms, 4 outputs x 7 terms, min/max Mamdani",
+        "system": "paper controller (mecanum.control.paper_controller): 15 rules, 2 inputs, "
+        "4 outputs x 7 terms, min/max Mamdani",
         "skfuzzy_universe_points": {"inputs": SKF_IN_POINTS, "outputs": SKF_OUT_POINTS},
         "per_call_us": {
             "skfuzzy": t_skf * 1e6,
