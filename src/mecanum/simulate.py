@@ -22,7 +22,7 @@ from .drive import Controller, TorqueSchedule, as_drive
 from .dynamics import kernel as K
 from .dynamics import model_form, slope_force
 from .dynamics.exact import mass_matrix
-from .dynamics.model import ModelForm, pack, stiction_band
+from .dynamics.model import FormFacts, ModelForm, form_facts, pack, stiction_band
 from .errors import UserInputError, require_positive
 from .io import atomic_write_bytes, atomic_write_text
 from .surface import Surface
@@ -305,6 +305,25 @@ def _initial_state(initial: np.ndarray | Sequence[float] | None, n: int) -> np.n
     return s
 
 
+def _loaded(vehicle: Vehicle, slope_angle_rad: float) -> tuple[Vehicle, np.ndarray | None]:
+    """The vehicle with its normal loads on the slope, and the gravity force along it."""
+    if not slope_angle_rad:
+        return vehicle, None
+    loaded = vehicle.with_loads(vehicle.loads_N * math.cos(slope_angle_rad))
+    return loaded, slope_force(vehicle, slope_angle_rad)
+
+
+@functools.lru_cache(maxsize=4096)
+def _vehicle_model(
+    vehicle: Vehicle, model: str, slope_angle_rad: float, options: tuple
+) -> tuple[ModelForm, FormFacts]:
+    """Model form and its facts for one vehicle, computed once per distinct vehicle (a sweep
+    over floors or torques reuses them; vehicles and options are immutable values)."""
+    veh, f_ext = _loaded(vehicle, slope_angle_rad)
+    form = model_form(model, veh, f_ext, **dict(options))
+    return form, form_facts(form, veh)
+
+
 def prepare(
     vehicle: Vehicle,
     surface: Surface,
@@ -318,14 +337,11 @@ def prepare(
     On a slope (falling along +x) the normal loads are P cos(alpha) and gravity adds
     m g sin(alpha) along x. Returns (form, params, vehicle with the loads used).
     """
-    veh = vehicle
-    f_ext = None
-    if slope_angle_rad:
-        veh = vehicle.with_loads(vehicle.loads_N * math.cos(slope_angle_rad))
-        f_ext = slope_force(vehicle, slope_angle_rad)
-    form = model_form(model, veh, f_ext, **model_options)
-    eps = stiction_band(form, veh, surface, dt_s)
-    return form, pack(form, veh, surface, eps), veh
+    slope = float(slope_angle_rad)
+    form, facts = _vehicle_model(vehicle, model, slope, tuple(sorted(model_options.items())))
+    veh, _ = _loaded(vehicle, slope)
+    eps = stiction_band(form, veh, surface, dt_s, facts)
+    return form, pack(form, veh, surface, eps, facts), veh
 
 
 def derived_signals(

@@ -44,20 +44,58 @@ def slope_force(vehicle: Vehicle, slope_angle_rad: float) -> np.ndarray:
     return np.array([vehicle.mass_kg * G_STANDARD * np.sin(slope_angle_rad), 0.0, 0.0])
 
 
-def stiction_band(form: ModelForm, vehicle: Vehicle, surface: Surface, dt_s: float) -> float:
+@dataclass(frozen=True)
+class FormFacts:
+    """What the kernel row needs from a model form beyond its matrices, computed once per
+    (vehicle, model): the null vector of B for the stiction balance, B^+ a_ext, and the
+    stiffness of the regularised resistance per unit F0 / v_eps."""
+
+    null_vector: np.ndarray  # (4,), zeros if B is rank-deficient
+    full_rank: bool
+    q: np.ndarray  # B^+ a_ext, the external force as wheel moments (4,)
+    stiffness_per_f0: float  # max |eig(B_res diag(P R^2) Jw)| [1/s per (F0 / v_eps)]
+
+
+def form_facts(form: ModelForm, vehicle: Vehicle) -> FormFacts:
+    """The :class:`FormFacts` of a model form for this vehicle (an SVD and an eigen-solve)."""
+    _, sv, vt = np.linalg.svd(form.B)
+    full = bool(sv[-1] > 1e-9 * sv[0])
+    d = np.diag(vehicle.loads_N * vehicle.radii_m**2)
+    lam = float(np.max(np.abs(np.linalg.eigvals(form.B_res @ d @ form.Jw))))
+    return FormFacts(
+        null_vector=vt[-1] if full else np.zeros(4),
+        full_rank=full,
+        q=np.linalg.pinv(form.B) @ form.a_ext,
+        stiffness_per_f0=lam,
+    )
+
+
+def stiction_band(
+    form: ModelForm,
+    vehicle: Vehicle,
+    surface: Surface,
+    dt_s: float,
+    facts: FormFacts | None = None,
+) -> float:
     """Stiction band v_eps [m/s]: max(V_EPS_MIN, the band that keeps RK4 stable at dt).
 
     Inside the band the Coulomb term is a linear damper F0 P R^2 / v_eps per wheel; its
     largest rate lambda = max eig(B_res diag(F0 P R^2) Jw) / v_eps must satisfy
     lambda dt <= 1.5 (RK4 is stable to 2.78; our margin).
     """
-    d = np.diag(surface.rolling_F0 * vehicle.loads_N * vehicle.radii_m**2)
-    lam1 = float(np.max(np.abs(np.linalg.eigvals(form.B_res @ d @ form.Jw))))
-    return max(V_EPS_MIN, lam1 * dt_s / 1.5)
+    facts = facts or form_facts(form, vehicle)
+    return max(V_EPS_MIN, surface.rolling_F0 * facts.stiffness_per_f0 * dt_s / 1.5)
 
 
-def pack(form: ModelForm, vehicle: Vehicle, surface: Surface, v_eps: float) -> np.ndarray:
+def pack(
+    form: ModelForm,
+    vehicle: Vehicle,
+    surface: Surface,
+    v_eps: float,
+    facts: FormFacts | None = None,
+) -> np.ndarray:
     """One kernel parameter row (length :data:`kernel.N_PARAMS`) for this vehicle."""
+    facts = facts or form_facts(form, vehicle)
     p = np.zeros(K.N_PARAMS)
     p[K.B0 : K.B0 + 12] = form.B.ravel()
     p[K.BR0 : K.BR0 + 12] = form.B_res.ravel()
@@ -71,11 +109,9 @@ def pack(form: ModelForm, vehicle: Vehicle, surface: Surface, v_eps: float) -> n
     p[K.CY0 : K.CY0 + 3] = form.c_y
     p[K.AE0 : K.AE0 + 3] = form.a_ext
     # null space of B for the stiction balance test
-    u, sv, vt = np.linalg.svd(form.B)
-    full = sv[-1] > 1e-9 * sv[0]
-    p[K.IRANK] = 1.0 if full else 0.0
-    p[K.NV0 : K.NV0 + 4] = vt[-1] if full else 0.0
-    p[K.Q0 : K.Q0 + 4] = np.linalg.pinv(form.B) @ form.a_ext
+    p[K.IRANK] = 1.0 if facts.full_rank else 0.0
+    p[K.NV0 : K.NV0 + 4] = facts.null_vector
+    p[K.Q0 : K.Q0 + 4] = facts.q
     p[K.IK] = surface.rolling_K_s_per_m
     p[K.IF0] = surface.rolling_F0
     p[K.IEPS] = v_eps
