@@ -256,3 +256,19 @@ def test_identified_surfaces_feed_the_simulator(tmp_path: Path, capsys) -> None:
     assert code == 0, err
     s2 = json.loads((tmp_path / "o2" / "summary.json").read_text())
     assert s2["surface"] == s["surface"]
+
+
+def test_trajectory_notebook_helpers() -> None:
+    """plot() gives labelled figures; repr() summarises without dumping arrays."""
+    import mecanum as mc
+    from mecanum.errors import UserInputError
+
+    tr = mc.simulate(mc.paper_table_1(), mc.surface_preset("concrete"), [0.1] * 4, 1.0)
+    for kind in ("speeds", "path", "wheels"):
+        fig = tr.plot(kind)
+        axes = [ax for ax in fig.axes if ax.get_visible()]
+        assert all(ax.get_ylabel() for ax in axes) and axes[-1].get_xlabel()
+        assert "[" in axes[-1].get_xlabel()  # units in the label
+    assert "samples" in repr(tr) and len(repr(tr)) < 300
+    with pytest.raises(UserInputError):
+        tr.plot("polar")

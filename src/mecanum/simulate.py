@@ -153,6 +153,26 @@ class Trajectory:
         mm = mass_matrix(self.vehicle)
         return 0.5 * np.einsum("ni,ij,nj->n", self.twist, mm, self.twist)
 
+    # ---- notebook conveniences -----------------------------------------------------
+    def plot(self, kind: str = "speeds", title: str | None = None):
+        """A matplotlib Figure of this run: ``"speeds"`` (vx, vy, yaw rate vs time, as the
+        paper's Fig. 5), ``"path"`` (X-Y plane) or ``"wheels"`` (rates, torques, resistance,
+        adhesion use)."""
+        from .plots import core
+
+        makers = {"speeds": core.plot_speeds, "path": core.plot_path, "wheels": core.plot_wheels}
+        if kind not in makers:
+            raise UserInputError("kind", kind, f"one of {sorted(makers)}")
+        return makers[kind](self, title)
+
+    def __repr__(self) -> str:
+        return (
+            f"Trajectory(model={self.model!r}, method={self.method!r}, "
+            f"{self.t.size} samples over {self.t[-1] - self.t[0]:g} s, "
+            f"final pose X={self.X[-1]:.4g} m Y={self.Y[-1]:.4g} m psi={self.psi[-1]:.4g} rad, "
+            f"speed {self.speed[-1]:.4g} m/s)"
+        )
+
     # ---- tables and files -----------------------------------------------------------
     def to_dataframe(self) -> pd.DataFrame:
         """All signals as columns (SI units; names as in ``trajectory.csv``)."""
