@@ -61,33 +61,19 @@ class TorqueSchedule:
         return cls(np.zeros(1), m[..., None, :] if m.ndim == 2 else m[None, :])
 
     def at(self, t: np.ndarray | float) -> np.ndarray:
-        """Torques at times t: shape (N, len(t), 4) (N = 1 for a shared schedule) [N m]."""
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        m = self.torques_Nm
-        if self.times_s.size == 1:
-            return np.broadcast_to(m[:, :1, :], (m.shape[0], t.size, 4)).copy()
-        # right-continuous at repeated knots, as the kernel
-        out = np.empty((m.shape[0], t.size, 4))
-        for i in range(4):
-            for k in range(m.shape[0]):
-                out[k, :, i] = _interp_right(t, self.times_s, m[k, :, i])
+        """Torques at times t: shape (N, len(t), 4) (N = 1 for a shared schedule) [N m],
+        right-continuous at a step, exactly as the integrator evaluates the schedule."""
+        from .dynamics.kernel import schedule_values
+
+        t = np.ascontiguousarray(np.atleast_1d(np.asarray(t, dtype=float)))
+        out = np.empty((self.torques_Nm.shape[0], t.size, 4))
+        schedule_values(t, self.times_s, np.ascontiguousarray(self.torques_Nm), out)
         return out
 
     @property
     def batch_size(self) -> int:
         """1 for a shared schedule, else N."""
         return int(self.torques_Nm.shape[0])
-
-
-def _interp_right(t: np.ndarray, tk: np.ndarray, yk: np.ndarray) -> np.ndarray:
-    j = np.clip(np.searchsorted(tk, t, side="right") - 1, 0, tk.size - 2)
-    t0, t1 = tk[j], tk[j + 1]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        w = np.where(t1 > t0, (t - t0) / (t1 - t0), 1.0)
-    w = np.clip(w, 0.0, 1.0)
-    y = (1 - w) * yk[j] + w * yk[j + 1]
-    y = np.where(t <= tk[0], yk[0], y)
-    return np.where(t >= tk[-1], yk[-1], y)
 
 
 def as_drive(drive: object) -> TorqueSchedule | Controller:

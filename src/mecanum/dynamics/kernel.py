@@ -109,9 +109,14 @@ def _torques4(t, knot_t, knot_m, k):
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
-def _torque_at(t, knot_t, knot_m, k, out):
-    """As :func:`_torques4`, written into ``out`` (4,)."""
-    out[0], out[1], out[2], out[3] = _torques4(t, knot_t, knot_m, k)
+def schedule_values(t, knot_t, knot_m, out):
+    """Torques of every schedule at the times t (n,), right-continuous at a step as the
+    integrator sees them; ``out`` has shape (knot_m.shape[0], n, 4)."""
+    for k in range(knot_m.shape[0]):
+        for j in range(t.shape[0]):
+            out[k, j, 0], out[k, j, 1], out[k, j, 2], out[k, j, 3] = _torques4_side(
+                t[j], knot_t, knot_m, k, False
+            )
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
@@ -121,16 +126,19 @@ def torque_at_side(t, knot_t, knot_m, k, left, out):
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
-def _sign_and_resistance(p, i, v, af, atol, w):
-    """Resistance moment of wheel i [N m] at rolling speed v [m/s] (regularised Karnopp
-    sign, see module docstring); ``af`` is its frictionless rolling acceleration and ``w``
-    the weight of the at-rest law for this wheel (:func:`_rest_weight`, 0 if it is not
-    pushed past its breakaway)."""
-    eps = p[IEPS]
-    sgn = min(1.0, max(-1.0, v / eps))
-    if w > 0.0 and abs(af) > atol:
-        sgn = w * (1.0 if af > 0.0 else -1.0) + (1.0 - w) * sgn
-    return p[P0 + i] * p[R0 + i] * (p[IK] * v + p[IF0] * sgn)
+def _resistance(p, i, v, w, m0, m1, m2, m3, bm0, bm1, bm2, atol):
+    """Rolling-resistance moment of wheel i [N m] at rolling speed v [m/s]: P R (K v + F0 s)
+    with the regularised Karnopp sign s of the module docstring. ``w`` is the weight of the
+    at-rest law (:func:`_rest_weight`); it applies only to a wheel pushed past its own
+    breakaway, against its frictionless rolling acceleration (from B M + a_ext = bm, torques
+    m0..m3), and only where that acceleration exceeds ``atol``. The one law used both by
+    the integrator and by the recorded outputs."""
+    sgn = min(1.0, max(-1.0, v * p[IINV]))
+    if w > 0.0 and _breaks_away(p, i, m0, m1, m2, m3):
+        af = _free(p, i, bm0, bm1, bm2)
+        if abs(af) > atol:
+            sgn = w * (1.0 if af > 0.0 else -1.0) + (1.0 - w) * sgn
+    return p[PRK0 + i] * v + p[PRF0 + i] * sgn
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
@@ -207,38 +215,50 @@ def _accel(vx, vy, om, bm0, bm1, bm2, m0, m1, m2, m3, p):
     a2 = om * (vy * p[CX0 + 2] - vx * p[CY0 + 2]) + bm2
     w = _rest_weight(p, vx, vy, om)
     atol = _free_tol(p, bm0, bm1, bm2) if w > 0.0 else 0.0
-    inv = p[IINV]
     for i in range(4):
         v = p[JR0 + 3 * i] * vx + p[JR0 + 3 * i + 1] * vy + p[JR0 + 3 * i + 2] * om
-        sgn = min(1.0, max(-1.0, v * inv))
-        if w > 0.0 and _breaks_away(p, i, m0, m1, m2, m3):
-            # near rest, a wheel pushed past its own breakaway (by its torque and the
-            # external force) meets the full resistance against its drive (Karnopp)
-            af = _free(p, i, bm0, bm1, bm2)
-            if abs(af) > atol:
-                sgn = w * (1.0 if af > 0.0 else -1.0) + (1.0 - w) * sgn
-        q = p[PRK0 + i] * v + p[PRF0 + i] * sgn
+        q = _resistance(p, i, v, w, m0, m1, m2, m3, bm0, bm1, bm2, atol)
         a0 -= p[BR0 + i] * q
         a1 -= p[BR0 + 4 + i] * q
         a2 -= p[BR0 + 8 + i] * q
     return a0, a1, a2
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
-def _cos_sin_near(c0, s0, d):
-    """cos(psi + d), sin(psi + d) from c0 = cos psi, s0 = sin psi and a small increment d.
+#: Largest angle [rad] for which :func:`rotate_small` uses its Taylor series (to d^10 the
+#: remainder is below 1e-15 there; our choice). Larger increments use the library sin/cos.
+SMALL_ANGLE_RAD = 0.3
 
-    For |d| < 0.02 rad (every RK4 stage unless the yaw rate is tens of rad/s) the Taylor
-    series to d^8 is exact to double precision (remainder < 1e-20), which saves three of
-    the four sin/cos pairs of a step; otherwise the library functions.
-    """
-    if abs(d) < 0.02:
-        d2 = d * d
-        cd = 1.0 - d2 * (0.5 - d2 * (1.0 / 24.0 - d2 * (1.0 / 720.0 - d2 / 40320.0)))
-        sd = d * (1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0 - d2 / 5040.0)))
-    else:
-        cd = math.cos(d)
-        sd = math.sin(d)
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+def rotate_taylor(c, s, d):
+    """(cos(a + d), sin(a + d)) from c = cos a, s = sin a, by the Taylor series of cos d and
+    sin d to d^10 / d^11; valid for |d| <= SMALL_ANGLE_RAD. No library call: the blocked
+    kernel's vector loop uses it as is."""
+    d2 = d * d
+    cd = 1.0 - d2 * (
+        0.5 - d2 * (1.0 / 24.0 - d2 * (1.0 / 720.0 - d2 * (1.0 / 40320.0 - d2 / 3628800.0)))
+    )
+    sd = d * (
+        1.0
+        - d2
+        * (
+            1.0 / 6.0
+            - d2 * (1.0 / 120.0 - d2 * (1.0 / 5040.0 - d2 * (1.0 / 362880.0 - d2 / 39916800.0)))
+        )
+    )
+    return c * cd - s * sd, s * cd + c * sd
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+def rotate_small(c0, s0, d):
+    """cos(psi + d), sin(psi + d) from c0 = cos psi, s0 = sin psi and an increment d:
+    :func:`rotate_taylor` for |d| <= SMALL_ANGLE_RAD (every RK4 stage unless the yaw rate
+    is hundreds of rad/s), which saves three of the four sin/cos pairs of a step; otherwise
+    the library functions."""
+    if abs(d) <= SMALL_ANGLE_RAD:
+        return rotate_taylor(c0, s0, d)
+    cd = math.cos(d)
+    sd = math.sin(d)
     return c0 * cd - s0 * sd, s0 * cd + c0 * sd
 
 
@@ -269,13 +289,12 @@ def wheel_terms(s, m, p, rates, mres):
     """Wheel rates [rad/s] and resistance moments [N m] of one vehicle (in place)."""
     bm0, bm1, bm2 = _drive(p, m[0], m[1], m[2], m[3])
     w = _rest_weight(p, s[3], s[4], s[5])
-    atol = _free_tol(p, bm0, bm1, bm2)
+    atol = _free_tol(p, bm0, bm1, bm2) if w > 0.0 else 0.0
     for i in range(4):
         rate = _rate(p, i, s[3], s[4], s[5])
         rates[i] = rate
-        af = _free(p, i, bm0, bm1, bm2)
-        driven = _breaks_away(p, i, m[0], m[1], m[2], m[3])
-        mres[i] = _sign_and_resistance(p, i, p[R0 + i] * rate, af, atol, w if driven else 0.0)
+        v = p[R0 + i] * rate
+        mres[i] = _resistance(p, i, v, w, m[0], m[1], m[2], m[3], bm0, bm1, bm2, atol)
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
@@ -349,7 +368,7 @@ def rk4_step(s, t, dt, knot_t, knot_m, k, p, out, ws):
     bvx = vx + h * a3
     bvy = vy + h * a4
     bom = om + h * a5
-    cb, sb = _cos_sin_near(c0, s0, h * om)
+    cb, sb = rotate_small(c0, s0, h * om)
     b3, b4, b5 = _accel(bvx, bvy, bom, d0, d1, d2, m0, m1, m2, m3, p)
     b0 = bvx * cb - bvy * sb
     b1 = bvx * sb + bvy * cb
@@ -357,7 +376,7 @@ def rk4_step(s, t, dt, knot_t, knot_m, k, p, out, ws):
     cvx = vx + h * b3
     cvy = vy + h * b4
     com = om + h * b5
-    cc, sc = _cos_sin_near(c0, s0, h * bom)
+    cc, sc = rotate_small(c0, s0, h * bom)
     c3, c4, c5 = _accel(cvx, cvy, com, d0, d1, d2, m0, m1, m2, m3, p)
     cx0 = cvx * cc - cvy * sc
     cx1 = cvx * sc + cvy * cc
@@ -369,7 +388,7 @@ def rk4_step(s, t, dt, knot_t, knot_m, k, p, out, ws):
     dvx = vx + dt * c3
     dvy = vy + dt * c4
     dom = om + dt * c5
-    cd, sd = _cos_sin_near(c0, s0, dt * com)
+    cd, sd = rotate_small(c0, s0, dt * com)
     d3, d4, d5 = _accel(dvx, dvy, dom, d0, d1, d2, m0, m1, m2, m3, p)
     e0 = dvx * cd - dvy * sd
     e1 = dvx * sd + dvy * cd

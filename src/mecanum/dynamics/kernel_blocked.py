@@ -13,7 +13,7 @@ What the vector loop leaves out it hands back to the scalar :func:`.kernel.rk4_s
 * a vehicle turning faster than the small-angle rotation covers (|omega dt| > 0.3 rad).
 
 cos/sin of the heading are carried as state and advanced by the step's rotation (the same
-Taylor series as :func:`.kernel._cos_sin_near`), renormalised every step, so that no
+Taylor series, :func:`.kernel.rotate_taylor`), renormalised every step, so that no
 library call sits in the vector loop. Results agree with the scalar kernel to rounding
 (~1e-12 relative over 10^4 steps; tested), not bitwise.
 """
@@ -30,27 +30,9 @@ from . import kernel as K
 #: Vehicles per block: 64 x 106 parameters = 54 kB, in L2 with the state (our choice,
 #: measured best of 16..256 on this machine class).
 BLOCK = 64
-#: Largest heading increment per step the vector path handles [rad] (Taylor to d^10 is
-#: exact to ~1e-16 there); faster-turning vehicles take the scalar path.
-MAX_TURN_RAD = 0.3
-
-
-@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True, fastmath=True)
-def _rot(c, s, d):
-    """(cos, sin) of (a + d) from c = cos a, s = sin a, |d| <= MAX_TURN_RAD (Taylor)."""
-    d2 = d * d
-    cd = 1.0 - d2 * (
-        0.5 - d2 * (1.0 / 24.0 - d2 * (1.0 / 720.0 - d2 * (1.0 / 40320.0 - d2 / 3628800.0)))
-    )
-    sd = d * (
-        1.0
-        - d2
-        * (
-            1.0 / 6.0
-            - d2 * (1.0 / 120.0 - d2 * (1.0 / 5040.0 - d2 * (1.0 / 362880.0 - d2 / 39916800.0)))
-        )
-    )
-    return c * cd - s * sd, s * cd + c * sd
+#: Largest heading increment per step the vector path handles [rad]: the range of the
+#: kernel's Taylor rotation; faster-turning vehicles take the scalar path.
+MAX_TURN_RAD = K.SMALL_ANGLE_RAD
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True, fastmath=True)
@@ -105,14 +87,14 @@ def _vector_step(n, dt, P, S, C, Sn, MA, MB, MC, flag):
         bvx = vx + h * a3
         bvy = vy + h * a4
         bom = om + h * a5
-        cb, sb = _rot(c0, s0, h * om)
+        cb, sb = K.rotate_taylor(c0, s0, h * om)
         b3, b4, b5, u2b = _acc(P, i, bvx, bvy, bom, g0, g1, g2)
         b0 = bvx * cb - bvy * sb
         b1 = bvx * sb + bvy * cb
         cvx = vx + h * b3
         cvy = vy + h * b4
         com = om + h * b5
-        cc, sc = _rot(c0, s0, h * bom)
+        cc, sc = K.rotate_taylor(c0, s0, h * bom)
         c3, c4, c5, u2c = _acc(P, i, cvx, cvy, com, g0, g1, g2)
         cx0 = cvx * cc - cvy * sc
         cx1 = cvx * sc + cvy * cc
@@ -120,7 +102,7 @@ def _vector_step(n, dt, P, S, C, Sn, MA, MB, MC, flag):
         dvx = vx + dt * c3
         dvy = vy + dt * c4
         dom = om + dt * c5
-        cd, sd = _rot(c0, s0, dt * com)
+        cd, sd = K.rotate_taylor(c0, s0, dt * com)
         d3, d4, d5, u2d = _acc(P, i, dvx, dvy, dom, g0, g1, g2)
         e0 = dvx * cd - dvy * sd
         e1 = dvx * sd + dvy * cd
@@ -131,7 +113,7 @@ def _vector_step(n, dt, P, S, C, Sn, MA, MB, MC, flag):
         S[3, i] = vx + w6 * (a3 + 2.0 * b3 + 2.0 * c3 + d3)
         S[4, i] = vy + w6 * (a4 + 2.0 * b4 + 2.0 * c4 + d4)
         S[5, i] = om + w6 * (a5 + 2.0 * b5 + 2.0 * c5 + d5)
-        cn, sn = _rot(c0, s0, dpsi)
+        cn, sn = K.rotate_taylor(c0, s0, dpsi)
         r = 1.5 - 0.5 * (cn * cn + sn * sn)  # one Newton step of 1/sqrt: keeps c^2 + s^2 = 1
         C[i] = cn * r
         Sn[i] = sn * r
