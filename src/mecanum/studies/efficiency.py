@@ -143,16 +143,28 @@ def steady_twist(
     """The constant twist (vx, vy, omega) that constant torques hold [m/s, m/s, rad/s].
 
     Solves nu_dot(nu) = 0 (the kernel's right-hand side) from ``guess`` (e.g. the end of a
-    run) with scipy's hybrid Powell method; None if it does not converge.
+    run) by Newton steps of minimum norm (least squares on a central-difference Jacobian):
+    a direction that the equations do not see (the printed model has no force against a
+    lateral drift, so any vy holds) keeps the guess's value instead of wandering off, as a
+    general-purpose root finder's may. None if it does not converge to |nu_dot| <= 1e-9.
     """
-    from scipy.optimize import fsolve
-
     p = kernel_params(vehicle, surface, model, dt_s, **options)
     m = np.asarray(torques_Nm, dtype=float)
-    sol, info, ier, _ = fsolve(lambda x: _accel(p, x, m), np.asarray(guess, float), full_output=1)
-    if ier != 1 or np.max(np.abs(_accel(p, sol, m))) > 1e-9:
+    x = np.asarray(guess, dtype=float).copy()
+    for _ in range(60):
+        f = _accel(p, x, m)
+        if np.max(np.abs(f)) <= 1e-13:
+            break
+        jac = np.empty((3, 3))
+        for j in range(3):
+            h = 1e-7 * (1.0 + abs(x[j]))
+            e = np.zeros(3)
+            e[j] = h
+            jac[:, j] = (_accel(p, x + e, m) - _accel(p, x - e, m)) / (2.0 * h)
+        x = x + np.linalg.lstsq(jac, -f, rcond=1e-10)[0]
+    if not np.all(np.isfinite(x)) or np.max(np.abs(_accel(p, x, m))) > 1e-9:
         return None
-    return sol
+    return x
 
 
 def efficiency_cases(
