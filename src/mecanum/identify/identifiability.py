@@ -188,14 +188,22 @@ def emit(estimates: Sequence[Estimate], findings: Sequence[tuple]) -> list[Estim
 @contextlib.contextmanager
 def print_warnings() -> Iterator[None]:
     """Print every :class:`NotIdentifiableWarning` raised inside as one ``warning:`` line on
-    standard error (for the command-line tools), instead of Python's warning format."""
-    with warnings.catch_warnings(record=True) as caught:
+    standard error (for the command-line tools), instead of Python's warning format.
+
+    Every other warning passes, once, to the handler that was active before (filters and
+    the once-per-location registry apply as usual). It is handed on from the display hook,
+    not recorded and re-issued: re-issuing a recorded warning inside the recording context
+    records it again, and the loop over the records never ended (the drive-log fit's many
+    validity warnings grew the process to gigabytes)."""
+    previous = warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, NotIdentifiableWarning):
+            print(f"warning: {message}", file=sys.stderr)
+        else:
+            previous(message, category, filename, lineno, file, line)
+
+    with warnings.catch_warnings():
         warnings.simplefilter("always", NotIdentifiableWarning)
-        try:
-            yield
-        finally:
-            for w in caught:
-                if issubclass(w.category, NotIdentifiableWarning):
-                    print(f"warning: {w.message}", file=sys.stderr)
-                else:
-                    warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+        warnings.showwarning = show
+        yield
