@@ -67,7 +67,7 @@ def main() -> dict:
     t_batch = _best(batch)
     t_loop = _best(loop, 1)
 
-    spec = SweepSpec(surfaces=(SURFACE_PRESETS["concrete"],), n_samples=256, chunk_size=32,
+    spec = SweepSpec(surfaces=("concrete",), n_samples=256, chunk_size=32,
                      K_std_s_per_m=0.002, F0_std=0.005)  # fmt: skip
     sweep_t = {}
     with tempfile.TemporaryDirectory() as tmp:

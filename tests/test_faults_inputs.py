@@ -260,15 +260,15 @@ def test_sweep_negative_torques_closed_form(tmp_path):
 
     out = tmp_path / "g"
     args = ["study", "sweep", "--kind", "grid", "--torques=-0.1,0.1", "--duration", "10",
-            "--dt", "0.002", "--out", str(out), "-q"]  # fmt: skip
+            "--dt", "0.002", "--out", str(out), "--no-figures", "-q"]  # fmt: skip
     assert main(args) == 0
-    df = pd.read_csv(out / "sweep_results.csv")
-    neg, pos = df[df.torque_Nm < 0].iloc[0], df[df.torque_Nm > 0].iloc[0]
+    df = pd.read_csv(out / "results.csv")
+    neg, pos = df[df.wheel_torque_Nm < 0].iloc[0], df[df.wheel_torque_Nm > 0].iloc[0]
     assert (
         neg.v_star_closed_m_s == pytest.approx(pos.v_star_closed_m_s) and pos.v_star_closed_m_s > 1
     )
-    assert neg.time_to_two_thirds_s == pytest.approx(pos.time_to_two_thirds_s)
-    assert neg.X_final_m == pytest.approx(-pos.X_final_m)
+    assert neg.time_to_two_thirds_v_star_s == pytest.approx(pos.time_to_two_thirds_v_star_s)
+    assert neg.final_X_m == pytest.approx(-pos.final_X_m)
 
 
 # ---- D18, D24, D25: messages and the Python API ------------------------------------------------

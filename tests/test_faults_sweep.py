@@ -14,15 +14,24 @@ import pytest
 from mecanum import io as mio
 from mecanum.cli import main
 from mecanum.errors import OutputError
-from mecanum.studies import sweep as sw
-from mecanum.surface import SURFACE_PRESETS
+from mecanum.studies import sweep as study
+from mecanum.sweeps import store
 
-ARGS = ["--samples", "6", "--chunk-size", "3", "--duration", "1", "--dt", "0.002", "-q"]
+ARGS = ["--samples", "6", "--chunk-size", "3", "--duration", "1", "--dt", "0.002",
+        "--no-figures", "-q"]  # fmt: skip
 
 
-def _spec(**kw) -> sw.SweepSpec:
+class sw:  # noqa: N801 - the study preset's API, run without figures (faults, not plots)
+    SweepSpec = study.SweepSpec
+    chunk_path = staticmethod(store.chunk_path)
+
+    @staticmethod
+    def run_sweep(spec, out, **kw):
+        return study.run_sweep(spec, out, figures=False, **kw)
+
+
+def _spec(**kw) -> study.SweepSpec:
     base = dict(
-        surfaces=(SURFACE_PRESETS["concrete"],),
         n_samples=6,
         K_std_s_per_m=0.002,
         F0_std=0.005,
@@ -71,9 +80,7 @@ def test_restart_without_manifest_discards_foreign_chunks(tmp_path):
     ref = sw.run_sweep(_spec(seed=2), tmp_path / "ref")
     res = sw.run_sweep(_spec(seed=2), out, restart=True)
     assert res.chunks_reused == 0
-    assert (out / "sweep_results.csv").read_bytes() == (
-        tmp_path / "ref/sweep_results.csv"
-    ).read_bytes()
+    assert (out / "results.csv").read_bytes() == (tmp_path / "ref/results.csv").read_bytes()
     assert not other.results.equals(ref.results)
     # a foreign chunk copied in by hand is recomputed (digest mismatch)
     sw.run_sweep(_spec(seed=1), tmp_path / "s1")
@@ -81,9 +88,7 @@ def test_restart_without_manifest_discards_foreign_chunks(tmp_path):
         os.replace(p, out / "chunks" / p.name)
     res = sw.run_sweep(_spec(seed=2), out)
     assert res.chunks_reused == 0 and res.chunks_computed == 2
-    assert (out / "sweep_results.csv").read_bytes() == (
-        tmp_path / "ref/sweep_results.csv"
-    ).read_bytes()
+    assert (out / "results.csv").read_bytes() == (tmp_path / "ref/results.csv").read_bytes()
 
 
 def test_killed_restart_leaves_no_old_results_beside_new_manifest(tmp_path):
@@ -93,8 +98,8 @@ def test_killed_restart_leaves_no_old_results_beside_new_manifest(tmp_path):
     sw.run_sweep(_spec(seed=1), out)
     with pytest.raises(KeyboardInterrupt):
         sw.run_sweep(_spec(seed=2), out, restart=True, _stop_after=1)
-    assert not (out / "sweep_results.csv").exists() and not (out / "sweep_summary.json").exists()
-    assert json.loads((out / "manifest.json").read_text())["digest"] == _spec(seed=2).digest
+    assert not (out / "results.csv").exists() and not (out / "summary.json").exists()
+    assert json.loads((out / "manifest.json").read_text())["digest"] == _spec(seed=2).plan().digest
     res = sw.run_sweep(_spec(seed=2), out)
     assert res.chunks_reused == 1
 
@@ -127,7 +132,7 @@ def test_disk_full_while_writing_a_chunk_is_one_line_then_resumes(tmp_path, monk
             raise OutputError(str(path), OSError(errno.ENOSPC, os.strerror(errno.ENOSPC)))
         return real(path, data)
 
-    monkeypatch.setattr(sw, "atomic_write_bytes", full_on_second)
+    monkeypatch.setattr(store, "atomic_write_bytes", full_on_second)
     assert main(["study", "sweep", "--out", str(out), *ARGS]) == 1
     assert os.strerror(errno.ENOSPC) in _one_line(capsys)
     monkeypatch.undo()

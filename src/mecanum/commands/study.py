@@ -205,7 +205,7 @@ def register(app: typer.Typer) -> None:
                 typer.echo(f"erratum {r.number}: {r.title}")
             typer.echo(f"wrote {len(res.files)} files to {out}")
 
-    @study.command("sweep", short_help="Monte Carlo or grid sweep, chunked, resumable, Dask.")
+    @study.command("sweep", short_help="K/F0 Monte Carlo or grid of the straight run (a sweep).")
     def sweep_cmd(
         out: Annotated[str, typer.Option("--out", "-o", metavar="DIR", help=OUT_HELP)],
         kind: Annotated[
@@ -255,13 +255,16 @@ def register(app: typer.Typer) -> None:
         restart: Annotated[
             bool, typer.Option(help="Discard the chunks of a different sweep in OUT.")
         ] = False,
+        figures: Annotated[bool, typer.Option(help="Draw the figure (PNG).")] = True,
         quiet: Annotated[
-            bool, typer.Option("--quiet", "-q", help="No progress or summary.")
+            bool, typer.Option("--quiet", "-q", help="No estimate, progress or summary.")
         ] = False,
     ) -> None:
-        """Run a sweep of the paper's straight run (equal torques from rest) into OUT:
-        chunks in OUT/chunks/, OUT/manifest.json, and when all chunks are done
-        OUT/sweep_results.csv and OUT/sweep_summary.json. Re-running the same command
+        """Run a sweep of the paper's straight run (equal torques from rest) into OUT, as
+        `mecanum sweep` runs a scenario with a sweep table (the same chunks, resume and
+        Dask runners): OUT/results.csv and results.parquet (one row per case: the varied
+        keys, every summary quantity and the closed-form v*, tau, t_2/3), summary.json,
+        outputs_vs_parameters.png, manifest.json and chunks/. Re-running the same command
         resumes an interrupted sweep from the chunks already written; the result is the
         same for the same seed whatever --workers / --scheduler."""
         from ..studies.sweep import KINDS, SweepSpec, check_sweep_size, run_sweep
@@ -284,7 +287,8 @@ def register(app: typer.Typer) -> None:
         surfs = _surfaces(surface, surfaces)
         spec = SweepSpec(
             kind=kind,
-            surfaces=tuple(surfs),
+            surfaces=tuple(s.name for s in surfs),
+            library=None if surfaces is None else str(surfaces),
             angles_deg=a,
             torques_Nm=tuple(tq),
             n_samples=samples,
@@ -298,17 +302,23 @@ def register(app: typer.Typer) -> None:
         )
         check_sweep_size(spec)
         _check_sweep_out(out)
+        from ..plots import use_headless_backend
+
+        use_headless_backend()
+        say = None if quiet else (lambda line: typer.echo(line, err=True))
         with _progress(quiet) as prog:
-            res = run_sweep(spec, out, workers, scheduler, prog, restart, processes)
+            res = run_sweep(
+                spec, out, workers, scheduler, prog, restart, processes, figures, not quiet, say
+            )
         if not quiet:
             s = res.summary
             typer.echo(
                 f"{s['n_cases']} cases ({res.chunks_computed} chunks computed, "
-                f"{res.chunks_reused} reused) -> {res.files['results']}"
+                f"{res.chunks_reused} reused) -> {res.files['results_csv']}"
             )
-            for c in ("v_final_m_s", "time_to_two_thirds_s"):
-                if c in s:
-                    q = s[c]
+            for c in ("final_speed_m_s", "v_star_closed_m_s", "time_to_two_thirds_v_star_s"):
+                q = s["outputs"].get(c, {})
+                if q.get("n_finite"):
                     typer.echo(
                         f"  {c}: mean {q['mean']:.6g}, std {q['std']:.3g}, "
                         f"5-95 % [{q['q05']:.6g}, {q['q95']:.6g}]"

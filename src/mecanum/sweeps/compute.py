@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from ..config import Scenario
+from .derived import extra_columns, extra_row
 from .design import case_values, chunk_values
 from .schema import SweepPlan
 
@@ -85,8 +86,10 @@ _KERNEL_LOCK = threading.Lock()
 
 
 def outputs_of(plan: SweepPlan) -> tuple[str, ...]:
-    """The summary columns of the plan's cases."""
-    return TRACKING_OUTPUTS if plan.tracking else OPEN_LOOP_OUTPUTS
+    """The summary columns of the plan's cases, then those of its ``extra_outputs``
+    groups (:mod:`.derived`)."""
+    base = TRACKING_OUTPUTS if plan.tracking else OPEN_LOOP_OUTPUTS
+    return (*base, *extra_columns(plan.settings.extra_outputs))
 
 
 def columns_of(plan: SweepPlan) -> tuple[str, ...]:
@@ -204,9 +207,10 @@ def _run_open_loop(plan: SweepPlan, scenarios: list[Scenario], keep: bool):
                     batch = simulate_batch(*args, **kw)
             else:
                 batch = simulate_batch(*args, **kw)
+            extra = plan.settings.extra_outputs
             for j, k in enumerate(idx):
                 traj = batch.build(j)  # not batch[j]: that keeps every case in memory
-                rows[k] = open_loop_row(traj)
+                rows[k] = {**open_loop_row(traj), **extra_row(extra, scenarios[k], traj)}
                 if keep:
                     trajs[k] = _states_row(traj)[:: plan.settings.downsample]
     return rows, trajs

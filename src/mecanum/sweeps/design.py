@@ -7,8 +7,7 @@ pure function of the plan and the index, so a chunk is the same wherever it is c
 * ``grid``: the full factorial of the keys' value sets, the last key varying fastest
   (case i is ``numpy.unravel_index(i, shape)``; no random numbers);
 * ``random``: independent uniform draws from the chunk's own generator, child ``index`` of
-  ``SeedSequence(seed)`` (:func:`mecanum.studies.sweep.chunk_rng`, the scheme of the K/F0
-  study sweep);
+  ``SeedSequence(seed)`` (:func:`chunk_rng`);
 * ``lhs``: a scrambled Latin hypercube of all ``samples`` points (``scipy.stats.qmc``,
   seeded by ``seed``), of which the chunk takes its rows;
 * ``sobol``: the Saltelli design for variance-based sensitivity: from a scrambled Sobol
@@ -25,12 +24,17 @@ from typing import Any
 import numpy as np
 from scipy.stats import qmc
 
-from ..studies.sweep import chunk_rng
 from .schema import SweepPlan
 
 #: Points are kept inside the open unit interval (the inverse distribution functions of
 #: unbounded distributions are infinite at 0 and 1).
 _TINY = 2.0**-53
+
+
+def chunk_rng(seed: int, index: int) -> np.random.Generator:
+    """The random generator of chunk ``index``: child ``index`` of ``SeedSequence(seed)``
+    (``np.random.SeedSequence(seed, spawn_key=(index,))``), never the worker's."""
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(index,)))
 
 
 @functools.lru_cache(maxsize=8)

@@ -80,3 +80,24 @@ def estimate(plan: SweepPlan, cases_to_run: int, parallel: int = 1, pilot: bool 
         seconds = per_case * cases_to_run / max(1, parallel)
     n_pilot = k if per_case else 0
     return Estimate(cases_to_run, task, table, trajs, n_pilot, per_case, seconds, parallel)
+
+
+def check_estimate(est: Estimate) -> None:
+    """Refuse a sweep whose table (and kept trajectories) or one task's arrays would not fit
+    the memory limit (:mod:`mecanum.limits`), before anything is written."""
+    from ..limits import check_memory
+
+    check_memory(
+        est.table_bytes + est.trajectory_bytes,
+        "sweep",
+        f"{est.cases_to_run} cases to run",
+        "the results table" + (" and the kept trajectories" if est.trajectory_bytes else ""),
+        "fewer cases" + (", a larger downsample" if est.trajectory_bytes else ""),
+    )
+    check_memory(
+        est.task_memory_bytes,
+        "duration_s",
+        "per case",
+        "the recorded states of one kernel call",
+        "a shorter run, a larger dt_s or record_every, or a smaller kernel_batch",
+    )

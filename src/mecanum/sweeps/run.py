@@ -22,12 +22,12 @@ import numpy as np
 import pandas as pd
 
 from ..errors import UserInputError
-from ..parallel import ProgressFn, check_workers, progress_callback, run_tasks
+from ..parallel import ProgressFn, check_workers, executor, progress_callback
 from .compute import chunk_scenarios, columns_of, compute_chunk, outputs_of
-from .estimate import Estimate, estimate
+from .estimate import Estimate, check_estimate, estimate
 from .output import trajectories_frame, write_outputs
 from .schema import SweepPlan, check_scenario
-from .store import chunk_path, open_sweep_dir, read_chunk, write_chunk
+from .store import check_sweep_dir, chunk_path, open_sweep_dir, read_chunk, write_chunk
 
 FORMAT = "mecanum-scenario-sweep-1"
 _TRAJ = ("trajectory_t", "trajectory_states")
@@ -108,19 +108,24 @@ def run_scenario_sweep(
     out = Path(out_dir)
     t_start = time.perf_counter()
     validate_cases(plan)
-    manifest_path = open_sweep_dir(out, manifest_of(plan), restart)
+    same = check_sweep_dir(out, plan.digest, restart)  # read only: nothing written yet
     keep = plan.settings.keep_trajectories
     cols = columns_of(plan)
+    extra_cols = _TRAJ if keep else ()
     chunks: list[dict[str, np.ndarray] | None] = []
     todo: list[int] = []
     for i in range(plan.n_chunks):
-        ch = read_chunk(chunk_path(out, i), cols, len(plan.chunk_range(i)), _TRAJ if keep else ())
+        ch = None
+        if same:
+            n_rows = len(plan.chunk_range(i))
+            ch = read_chunk(chunk_path(out, i), cols, n_rows, plan.digest, extra_cols)
         chunks.append(ch)
         if ch is None:
             todo.append(i)
     reused = plan.n_chunks - len(todo)
     n_todo = sum(len(plan.chunk_range(i)) for i in todo)
     est = estimate(plan, n_todo, workers or 1, pilot and bool(todo))
+    check_estimate(est)
     if say is not None:
         say(
             f"{plan.n_cases} cases in {plan.n_chunks} chunks of {plan.chunk_size} "
@@ -130,11 +135,10 @@ def run_scenario_sweep(
             say(line)
     report = progress_callback(progress)
     done = [reused]
-    report("sweep", done[0], plan.n_chunks)
 
     def on_result(j: int, data: dict[str, np.ndarray]) -> None:
         i = todo[j]
-        write_chunk(chunk_path(out, i), data)
+        write_chunk(chunk_path(out, i), data, plan.digest)
         chunks[i] = data
         done[0] += 1
         report("sweep", done[0], plan.n_chunks)
@@ -143,11 +147,16 @@ def run_scenario_sweep(
         if _stop_after is not None and done[0] - reused >= _stop_after:
             raise KeyboardInterrupt("stopped by _stop_after (test hook)")
 
-    t_run = time.perf_counter()
     # local workers share this machine's cores: each caps its kernel threads to its share
     threads = None if workers is None or scheduler else max(1, (os.cpu_count() or 1) // workers)
     tasks = [(plan, i, threads) for i in todo]
-    run_tasks(compute_chunk, tasks, workers, scheduler, on_result, processes)
+    # connected (cluster started, scheduler reached) before the first write: a bad
+    # --workers or --scheduler leaves the directory as it was
+    with executor(workers, scheduler, processes) as run:
+        manifest_path = open_sweep_dir(out, manifest_of(plan), restart)
+        report("sweep", done[0], plan.n_chunks)
+        t_run = time.perf_counter()
+        run(compute_chunk, tasks, on_result)
     t_run = time.perf_counter() - t_run
     df = assemble(plan, chunks)  # type: ignore[arg-type]
     trajectories = None

@@ -50,6 +50,7 @@ class SweepTable(_Table):
     kernel_batch: Annotated[int, Field(ge=1)] | None = None
     keep_trajectories: bool = False
     downsample: Annotated[int, Field(ge=1)] = 10
+    extra_outputs: list[Literal["straight_closed_form"]] = Field(default_factory=list)
     vary: dict[str, Any] = Field(default_factory=dict)
 
 
@@ -84,6 +85,9 @@ class SweepPlan:
     entries: tuple[Entry, ...]
     where: str = "scenario"
     base_dir: str = "."
+    #: SHA-256 of the files the scenario reads (``surface.library``): part of the digest,
+    #: so chunks computed with another version of such a file are not reused
+    input_files: tuple[tuple[str, str], ...] = ()
 
     @property
     def method(self) -> str:
@@ -149,6 +153,7 @@ class SweepPlan:
             "vary": {k.text: e.describe() for k, e in zip(self.keys, self.entries)},
             "n_cases": self.n_cases,
             "tracking": self.tracking,
+            **({"input_files": dict(self.input_files)} if self.input_files else {}),
         }
 
     @property
@@ -198,6 +203,18 @@ def check_scenario(sc: Scenario, where: str) -> None:
         raise UserInputError(e.field, e.value, e.allowed, where=e.where or where) from None
 
 
+def _input_files(data: dict[str, Any], base_dir: str) -> tuple[tuple[str, str], ...]:
+    """(key, SHA-256) of the files the base scenario reads (its surface library)."""
+    lib = (data.get("surface") or {}).get("library")
+    if not isinstance(lib, str):
+        return ()
+    path = Path(lib) if Path(lib).is_absolute() else Path(base_dir) / lib
+    try:
+        return (("surface.library", hashlib.sha256(path.read_bytes()).hexdigest()),)
+    except OSError:
+        return ()  # the scenario check has reported a missing library already
+
+
 def build_plan(
     data: dict[str, Any], where: str = "scenario", base_dir: str | Path = "."
 ) -> SweepPlan:
@@ -236,6 +253,17 @@ def build_plan(
                     "a grid or list with method = 'grid' (or method = random, lhs, sobol)",
                     where=where,
                 )
+    if settings.extra_outputs and is_tracking(data):
+        raise UserInputError(
+            "sweep.extra_outputs",
+            settings.extra_outputs,
+            "none for a tracking scenario (the groups are of open-loop runs)",
+            where=where,
+        )
+    if len(set(settings.extra_outputs)) != len(settings.extra_outputs):
+        raise UserInputError(
+            "sweep.extra_outputs", settings.extra_outputs, "each group once", where=where
+        )
     if settings.keep_trajectories:
         timing = [k.text for k in keys if k.parts[0] in ("duration_s", "dt_s", "record_every")]
         if timing:
@@ -248,7 +276,9 @@ def build_plan(
     base_dir = str(base_dir)
     schema = scenario_schema(data)
     check_scenario(parse_scenario(data, schema, where=where, base_dir=base_dir), where)
-    plan = SweepPlan(data, settings, tuple(keys), tuple(entries), where, base_dir)
+    plan = SweepPlan(
+        data, settings, tuple(keys), tuple(entries), where, base_dir, _input_files(data, base_dir)
+    )
     probe = {k.text: e.representative() for k, e in zip(keys, entries)}
     check_scenario(plan.scenario_for(probe), where)
     for k, e in zip(keys, entries):  # every listed value, the others at their first one
