@@ -97,6 +97,7 @@ nav:
       - Validation: validation.md
       - The paper's errata: errata.md
   - Your own robot: own_robot.md
+  - Rich display in Jupyter: display.md
   - Identification: identify.md
   - Control:
       - Fuzzy engine: fuzzy.md

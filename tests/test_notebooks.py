@@ -63,6 +63,12 @@ def _run(name: str, tmp_path: Path) -> dict[str, Any]:
     )
     result = json.loads(lines[0][len("RESULT ") :])
     result["_images"] = images
+    result["_html"] = [
+        out["data"]["text/html"]
+        for cell in book.cells
+        for out in cell.get("outputs", [])
+        if "text/html" in out.get("data", {})
+    ]
     return result
 
 
@@ -99,6 +105,17 @@ def test_quick_start(tmp_path: Path) -> None:
     assert r["paper_final_speed_m_s"] < r["final_speed_m_s"]
     assert r["max_adhesion_use"] < 1.0
     assert r["_images"] >= 3
+    # the rich displays (mecanum.display): the run's card with its numbers, the vehicle's
+    # and the floor's, each well-formed
+    import xml.etree.ElementTree as ET
+
+    from mecanum.display import num
+
+    cards = {h.split("<b>", 1)[1].split("</b>", 1)[0]: h for h in r["_html"] if "<b>" in h}
+    assert {"Trajectory", "Vehicle", "Surface"} <= set(cards)
+    run = "".join(ET.fromstring(cards["Trajectory"]).itertext())
+    assert "model exact" in run and "dt 0.002 s" in run and num(r["final_speed_m_s"]) in run
+    assert "40" in "".join(ET.fromstring(cards["Vehicle"]).itertext())  # the roller angle
 
 
 def test_identification(tmp_path: Path) -> None:

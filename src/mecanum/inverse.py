@@ -90,6 +90,16 @@ class InverseDynamics:
                 cols[pattern.format(i + 1)] = arr[:, i]
         return pd.DataFrame(cols)
 
+    def _repr_html_(self) -> str:  # Jupyter's rich display (mecanum.display)
+        from .display import html
+
+        return html(self)
+
+    def __repr__(self) -> str:  # one line, no arrays (mecanum.display)
+        from .display import text
+
+        return text(self)
+
 
 def inverse_dynamics(
     vehicle: Vehicle,

@@ -248,6 +248,11 @@ class Motor:
         c = np.clip(t, lo, np.maximum(lo, hi))
         return c, c != t
 
+    def _repr_html_(self) -> str:  # Jupyter's rich display (mecanum.display)
+        from .display import html
+
+        return html(self)
+
 
 def battery_state_of_charge(
     battery: Battery, t_s: np.ndarray, power_W: np.ndarray, regenerate: bool = True

@@ -161,6 +161,16 @@ class SizingResult:
             "peak_current_A": wheels(self.peak_current_A),
         }
 
+    def _repr_html_(self) -> str:  # Jupyter's rich display (mecanum.display)
+        from .display import html
+
+        return html(self)
+
+    def __repr__(self) -> str:  # one line, no arrays (mecanum.display)
+        from .display import text
+
+        return text(self)
+
 
 def _intervals(t: np.ndarray, bad: np.ndarray) -> list[tuple[float, float]]:
     """Time intervals [s] where ``bad`` (n,) holds."""

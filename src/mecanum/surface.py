@@ -66,6 +66,11 @@ class Surface:
             "adhesion_lateral": self.adhesion_lateral,
         }
 
+    def _repr_html_(self) -> str:  # Jupyter's rich display (mecanum.display)
+        from .display import html
+
+        return html(self)
+
 
 def calibrate_rolling_from_steady_speed(
     steady_speed_m_s: float,

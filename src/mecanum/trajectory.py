@@ -362,6 +362,11 @@ class Trajectory:
             "stalled_from_s": stalled,
         }
 
+    def _repr_html_(self) -> str:  # Jupyter's rich display (mecanum.display)
+        from .display import html
+
+        return html(self)
+
 
 def steady_value(t: np.ndarray, y: np.ndarray, window: float = 0.1, tol: float = 5e-3):
     """Steady value of a signal that settles exponentially, or None if it does not settle.
@@ -449,3 +454,13 @@ class BatchTrajectory:
             s = tr.summary()
             rows.append({k: v for k, v in s.items() if isinstance(v, (int, float, str, bool))})
         return pd.DataFrame(rows).rename_axis("vehicle")
+
+    def _repr_html_(self) -> str:  # Jupyter's rich display (mecanum.display)
+        from .display import html
+
+        return html(self)
+
+    def __repr__(self) -> str:  # one line, no arrays (mecanum.display)
+        from .display import text
+
+        return text(self)

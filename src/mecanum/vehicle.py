@@ -182,6 +182,11 @@ class Vehicle:
             "half_track_m": abs(w.y_m),
         }
 
+    def _repr_html_(self) -> str:  # Jupyter's rich display (mecanum.display)
+        from .display import html
+
+        return html(self)
+
 
 def box_yaw_inertia(
     body_mass_kg: float,

@@ -117,6 +117,16 @@ class LogFit:
     converged: bool
     message: str
 
+    def _repr_html_(self) -> str:  # Jupyter's rich display (mecanum.display)
+        from ..display import html
+
+        return html(self)
+
+    def __repr__(self) -> str:  # one line, no arrays (mecanum.display)
+        from ..display import text
+
+        return text(self)
+
 
 #: Smallest noise we assume per channel: wheel speed [rad/s], odometry vx, vy [m/s], yaw
 #: rate [rad/s] (our choice: about the resolution of an encoder-based estimate at 100 Hz; a

@@ -85,3 +85,13 @@ class Estimate:
             "std_error_resolution": self.std_error_resolution,
             "note": self.note,
         }
+
+    def _repr_html_(self) -> str:  # Jupyter's rich display (mecanum.display)
+        from ..display import html
+
+        return html(self)
+
+    def __repr__(self) -> str:  # one line, no arrays (mecanum.display)
+        from ..display import text
+
+        return text(self)

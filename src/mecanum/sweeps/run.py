@@ -47,6 +47,16 @@ class SweepOutcome:
     chunks_reused: int
     estimate: Estimate | None
 
+    def _repr_html_(self) -> str:  # Jupyter's rich display (mecanum.display)
+        from ..display import html
+
+        return html(self)
+
+    def __repr__(self) -> str:  # one line, no arrays (mecanum.display)
+        from ..display import text
+
+        return text(self)
+
 
 def validate_cases(plan: SweepPlan) -> None:
     """Build every case's scenario (the same schema as a single run) before anything runs:

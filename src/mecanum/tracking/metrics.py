@@ -51,6 +51,16 @@ class TrackingResult:
         df["Y_ref"] = self.ref_point[:, 1]
         return df
 
+    def _repr_html_(self) -> str:  # Jupyter's rich display (mecanum.display)
+        from ..display import html
+
+        return html(self)
+
+    def __repr__(self) -> str:  # one line, no arrays (mecanum.display)
+        from ..display import text
+
+        return text(self)
+
 
 def _errors_along(traj: Trajectory, path: tr.ReferencePath, window_m: float) -> dict:
     pr = path.project(traj.X, traj.Y, window_m)
