@@ -7,7 +7,9 @@ per-case summaries and the files cost.
 
 Each case: the paper's straight run (0.1 N m per wheel) for 2 s at 2 ms, every 10th step
 kept (our choice: short runs, so that the overhead is visible), mass and roller angle
-drawn by a Latin hypercube. Prints the figures; writes nothing but a temporary folder.
+drawn by a Latin hypercube. Beside it, the ``mecanum study sweep`` preset (K and F0
+drawn, the same run length and case count, with its closed-form columns) through the same
+machinery. Prints the figures; writes nothing but a temporary folder.
 """
 
 from __future__ import annotations
@@ -78,6 +80,13 @@ def main() -> None:
         same = (Path(tmp) / "in/results.csv").read_bytes() == (
             Path(tmp) / "w2/results.csv"
         ).read_bytes()
+        from mecanum.studies.sweep import SweepSpec, run_sweep
+
+        study = SweepSpec(n_samples=n, K_std_s_per_m=0.002, F0_std=0.005,
+                          chunk_size=p.chunk_size, duration_s=2.0, dt_s=0.002)  # fmt: skip
+        t0 = time.perf_counter()
+        run_sweep(study, Path(tmp) / "study")
+        t_study = time.perf_counter() - t0
     print(f"sweep of {n} cases ({p.n_chunks} chunks of {p.chunk_size}, kernel batch "
           f"{p.kernel_batch}); 2 s runs at 2 ms")  # fmt: skip
     rows = [
@@ -85,6 +94,7 @@ def main() -> None:
         ("one simulate_batch call + summaries (baseline)", t_direct),
         ("mecanum sweep, in-process", t_in),
         ("mecanum sweep, 2 local worker processes", t_w2),
+        ("mecanum study sweep (K/F0 preset), in-process", t_study),
     ]
     for name, t in rows:
         print(f"  {name:<48s} {t:8.2f} s  {n / t:9.0f} cases/s  {t / t_direct:5.2f}x baseline")

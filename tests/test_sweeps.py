@@ -441,3 +441,40 @@ def test_kill_minus_9_mid_sweep_then_resume_gives_the_same_bytes(tmp_path):
     ref = run_scenario_sweep(load_sweep(scen), tmp_path / "ref", pilot=False, figures=False)
     assert (out / "results.csv").read_bytes() == (tmp_path / "ref/results.csv").read_bytes()
     assert ref.chunks_computed == 20
+
+
+# ---- extra derived outputs, input files ---------------------------------------------------
+def test_straight_closed_form_group_is_nan_where_its_closed_form_does_not_apply():
+    plan = plan_of(
+        {"drive.torques_Nm": [[0.1] * 4, [0.1, 0.12, 0.1, 0.12], [-0.1] * 4]},
+        base={**STRAIGHT, "duration_s": 6.0},
+        extra_outputs=["straight_closed_form"],
+    )
+    d = compute_chunk(plan, 0)
+    sc = plan.scenario_for({"drive.torques_Nm": [0.1] * 4})
+    vstar = steady_speed_m_s(sc.build_vehicle(), sc.build_surface(), 0.1)
+    assert d["v_star_closed_m_s"][0] == vstar == d["v_star_closed_m_s"][2]  # |M|: D17
+    assert d["wheel_torque_Nm"][2] == -0.1
+    assert all(math.isnan(d[c][1]) for c in ("wheel_torque_Nm", "v_star_closed_m_s"))
+    # the run (6 s) outlasts tau ln 3 = 4.8 s: 2/3 of v* is reached when the closed form says
+    assert d["time_to_two_thirds_v_star_s"][0] == pytest.approx(
+        d["time_to_two_thirds_closed_s"][0], rel=2e-3
+    )
+
+
+def test_extra_outputs_and_input_files_are_checked_and_part_of_the_digest(tmp_path):
+    with pytest.raises(UserInputError, match="sweep.extra_outputs"):
+        plan_of({"vehicle.mass_kg": [7.0]}, extra_outputs=["nope"])
+    tracking = {"duration_s": 1.0, "reference": {"type": "line", "length_m": 5.0}}
+    with pytest.raises(UserInputError, match="tracking scenario"):
+        plan_of({"controller.pid.kp": [1.0]}, base=tracking, extra_outputs=["straight_closed_form"])
+    lib = tmp_path / "floors.toml"
+    lib.write_text(
+        "[surfaces.lab]\nrolling_K_s_per_m = 0.03\nrolling_F0 = 0.09\n"
+        "adhesion_longitudinal = 0.5\nadhesion_lateral = 0.4\n"
+    )
+    base = {**STRAIGHT, "surface": {"preset": "lab", "library": str(lib)}}
+    a = plan_of({"vehicle.mass_kg": [7.0, 8.0]}, base=base)
+    lib.write_text(lib.read_text().replace("0.03", "0.04"))
+    b = plan_of({"vehicle.mass_kg": [7.0, 8.0]}, base=base)
+    assert a.digest != b.digest and "surface.library" in b.to_json()["input_files"]

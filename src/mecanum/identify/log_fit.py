@@ -292,7 +292,8 @@ def identify_log(
             surface, float(theta[0]), float(theta[1]),
             base.adhesion_longitudinal, base.adhesion_lateral,
         )  # fmt: skip
-        # trial coefficients of the fit: their validity is not the user's run (no warnings)
+        # trial coefficients of the fit: their validity is not the user's run, and the
+        # adhesion is a preset's carried along, not the logged floor's (no warnings)
         tr = simulate(v, floor, schedule, duration, dt, initial=s0, check_validity=False)
         counter["sims"] += 1
         return np.stack([np.interp(t, tr.t, tr.twist[:, j]) for j in range(3)], axis=1)
