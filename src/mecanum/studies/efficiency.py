@@ -244,3 +244,224 @@ def lateral_energy_per_metre_closed_form(
     v tan d, so E/d = sum_i P_i (K v tan d + F0) tan d [J/m]."""
     t = math.tan(float(vehicle.roller_angles_rad[0]))
     return float(np.sum(vehicle.loads_N) * surface.rolling_coefficient(speed_m_s * t) * t)
+
+
+# ---- the model ``slip``: steady states by Newton on its right-hand side -------------------
+#: Directions of the slip efficiency table. Diagonal travel is left out: two of its wheels
+#: do not roll, and their set-valued Coulomb stick has no smooth steady-state equation.
+SLIP_DIRECTIONS = ("forward", "lateral")
+
+
+def _newton(fun, x0: np.ndarray, tol: float = 1e-9, steps: int = 80) -> np.ndarray | None:
+    """Root of ``fun`` (n -> n) from ``x0`` by damped Newton steps (central-difference
+    Jacobian, minimum-norm step, halved while the residual grows); None unless
+    max |fun| <= ``tol`` within ``steps``."""
+    x = np.asarray(x0, dtype=float).copy()
+    fx = fun(x)
+    n = x.size
+    for _ in range(steps):
+        if not np.all(np.isfinite(fx)):
+            return None
+        if np.max(np.abs(fx)) <= tol:
+            return x
+        jac = np.empty((n, n))
+        for j in range(n):
+            h = 1e-7 * (1.0 + abs(x[j]))
+            e = np.zeros(n)
+            e[j] = h
+            jac[:, j] = (fun(x + e) - fun(x - e)) / (2.0 * h)
+        step = np.linalg.lstsq(jac, -fx, rcond=1e-12)[0]
+        lam = 1.0
+        while True:  # damped: the tanh laws are flat beyond a few v_c
+            xn = x + lam * step
+            fn = fun(xn)
+            if (np.all(np.isfinite(fn)) and np.max(np.abs(fn)) < np.max(np.abs(fx))) or lam < 1e-4:
+                break
+            lam *= 0.5
+        x, fx = xn, fn
+    return x if np.all(np.isfinite(fx)) and np.max(np.abs(fx)) <= tol else None
+
+
+def _slip_residual(vehicle: Vehicle, surface: Surface, dt_s: float):
+    """(row, f): the slip parameter row and f(z, torques) = the seven velocity rows of
+    ``slip_rhs`` at velocities z (7,) as generalised forces (m, m, I_C, J1 times the
+    accelerations) [N, N m], so that the stiff wheel rows do not dominate."""
+    from ..dynamics.slip import pack_slip, slip_rhs
+
+    row = pack_slip(vehicle, surface, dt_s)
+    scale = np.concatenate(
+        [[vehicle.mass_kg, vehicle.mass_kg, vehicle.yaw_inertia_kgm2], vehicle.spin_inertias_kgm2]
+    )
+    x = np.zeros(10)
+
+    def f(z: np.ndarray, torques: np.ndarray) -> np.ndarray:
+        x[3:] = z
+        return scale * slip_rhs(x, np.ascontiguousarray(torques, dtype=float), row)[3:]
+
+    return row, f
+
+
+def slip_steady_state(
+    vehicle: Vehicle,
+    surface: Surface,
+    torques_Nm: Sequence[float] | np.ndarray,
+    guess: Sequence[float] | np.ndarray,
+    dt_s: float = 1e-3,
+) -> np.ndarray | None:
+    """The steady state (10,) of the model ``slip`` (pose zero; twist and wheel rates)
+    that constant torques hold, from ``guess`` (10 numbers, e.g. the end of a run, or six:
+    the wheels then roll without slip) [SI].
+
+    Solves the seven velocity rows of the model's right-hand side ``slip_rhs`` = 0 by
+    damped Newton steps, the residual measured as a generalised force (m, m, I_C, J1 times
+    the accelerations); None unless it converges to 1e-9 N (N m). The wheels must roll:
+    a stuck wheel's set-valued law has no smooth equation.
+    """
+    from ..dynamics.slip import initial_slip_state
+
+    _, f = _slip_residual(vehicle, surface, dt_s)
+    m = np.asarray(torques_Nm, dtype=float)
+    z0 = initial_slip_state(vehicle, np.asarray(guess, dtype=float))[3:]
+    z = _newton(lambda z: f(z, m), z0)
+    return None if z is None else np.concatenate([np.zeros(3), z])
+
+
+def slip_state_at_speed(
+    vehicle: Vehicle,
+    surface: Surface,
+    torques_Nm: Sequence[float] | np.ndarray,
+    twist: Sequence[float] | np.ndarray,
+    dt_s: float = 1e-3,
+) -> tuple[float, np.ndarray] | None:
+    """The factor c on the torque pattern ``torques_Nm`` with which ``slip`` holds a
+    steady travel at the speed of ``twist`` along its direction, and that steady state
+    (10,): Newton on the seven velocity rows of the right-hand side plus the speed along
+    the direction, from the no-slip state at ``twist`` and c = 1. None if it does not
+    converge."""
+    from ..dynamics.slip import initial_slip_state
+
+    _, f = _slip_residual(vehicle, surface, dt_s)
+    m = np.asarray(torques_Nm, dtype=float)
+    nu = np.asarray(twist, dtype=float)
+    v = float(math.hypot(nu[0], nu[1]))
+    u = nu[:2] / v
+    mass = vehicle.mass_kg
+
+    def g(x: np.ndarray) -> np.ndarray:
+        return np.concatenate([f(x[:7], x[7] * m), [mass * (u @ x[:2] - v)]])
+
+    z0 = initial_slip_state(vehicle, np.concatenate([np.zeros(3), nu]))[3:]
+    x = _newton(g, np.concatenate([z0, [1.0]]))
+    if x is None:
+        return None
+    return float(x[7]), np.concatenate([np.zeros(3), x[:7]])
+
+
+def slip_efficiency_cases(
+    vehicles: Sequence[tuple[str, Vehicle]],
+    surfaces: Sequence[Surface],
+    speed_m_s: float = DEFAULT_SPEED_M_S,
+    directions: Sequence[str] = SLIP_DIRECTIONS,
+    dt_s: float = 1e-3,
+    settle_s: float = 10.0,
+) -> pd.DataFrame:
+    """Steady travel of the model ``slip`` (default roller losses) in each direction, per
+    vehicle x surface, two ways:
+
+    * under the **same torques** M* with which the exact model holds ``speed_m_s`` (as the
+      MuJoCo validation compares the models): ``same_torque_speed_m_s`` and
+      ``speed_ratio_to_exact``;
+    * at the **same speed**: the torques c M* (the exact model's pattern scaled by
+      ``torque_scale``, found by bisection on the steady speed) with which ``slip`` holds
+      ``speed_m_s``: columns ``M_1..4_Nm``, motor power and its split into rolling
+      resistance, contact slip and roller losses [W], and ``energy_per_metre_J_m`` (motor
+      power / speed) [J/m], comparable with :func:`efficiency_cases`'s rows.
+
+    The same-torque case runs ``settle_s`` from the exact model's steady twist (wheels
+    rolling without slip) on the compiled kernel, and :func:`slip_steady_state` polishes
+    the end of that run; the same-speed solves start from the same-torque state.
+    ``steady_converged`` is False where a Newton solve failed (the row then holds the
+    run's end, or NaN).
+    """
+    from ..dynamics.slip import pack_slip, slip_outputs
+    from ..simulate import simulate_batch
+
+    jobs = []
+    for label, veh in vehicles:
+        for surf in surfaces:
+            for dname in directions:
+                ux, uy = DIRECTIONS[dname]
+                nu = np.array([speed_m_s * ux, speed_m_s * uy, 0.0])
+                st = steady_torques(veh, surf, nu, "exact", dt_s)
+                jobs.append((label, veh, surf, dname, nu, st))
+    if not jobs:
+        return pd.DataFrame()
+    n_steps = int(round(settle_s / dt_s))
+    batch = simulate_batch(
+        [j[1] for j in jobs],
+        [j[2] for j in jobs],
+        np.array([j[5].torques_Nm for j in jobs]),
+        n_steps * dt_s,
+        dt_s,
+        model="slip",
+        initial=np.array([np.concatenate([np.zeros(3), j[4]]) for j in jobs]),
+        record_every=n_steps,
+    )
+    rows = []
+    for (label, veh, surf, dname, nu, st), tr in zip(jobs, batch.trajectories):
+        same = slip_steady_state(veh, surf, st.torques_Nm, tr.states[-1], dt_s)
+        ok = same is not None
+        s_same = same if ok else tr.states[-1]
+        held = float(math.hypot(s_same[3], s_same[4]))
+        solved = slip_state_at_speed(veh, surf, st.torques_Nm, nu, dt_s)
+        scale, at_speed = solved if solved is not None else (math.nan, None)
+        ok = ok and at_speed is not None
+        torques = scale * st.torques_Nm
+        state = at_speed if at_speed is not None else np.full(10, np.nan)
+        out = slip_outputs(state[None], torques[None], pack_slip(veh, surf, dt_s))
+        v = float(math.hypot(state[3], state[4]))
+        p_motor = float(torques @ state[6:10])
+        e = p_motor / v if v > 0 else math.nan
+        row = {
+            "case": label,
+            "surface": surf.name,
+            "model": "slip",
+            "direction": dname,
+            "speed_m_s": speed_m_s,
+        }
+        for i, a in enumerate(veh.roller_angles_deg):
+            row[f"delta_{i + 1}_deg"] = float(a)
+        for i in range(4):
+            row[f"M_{i + 1}_Nm"] = float(torques[i])
+        row.update(
+            motor_power_W=p_motor,
+            resistance_power_W=float(out["resistance_power"][0]),
+            slip_power_W=float(out["slip_power"][0]),
+            roller_power_W=float(out["roller_power"][0]),
+            energy_per_metre_J_m=e,
+            specific_resistance=e / (veh.mass_kg * G_STANDARD),
+            steady_residual=0.0 if ok else math.nan,
+            torque_scale=scale,
+            same_torque_speed_m_s=held,
+            speed_ratio_to_exact=held / speed_m_s,
+            steady_converged=ok,
+        )
+        rows.append(row)
+    return with_ratio_to_forward(pd.DataFrame(rows))
+
+
+def with_ratio_to_forward(df: pd.DataFrame) -> pd.DataFrame:
+    """``df`` with ``ratio_to_forward``: each row's energy per metre over forward travel's
+    (same case, surface and model; NaN without a forward row)."""
+    if df.empty:
+        return df
+    fwd = df[df.direction == "forward"].set_index(["case", "surface", "model"])[
+        "energy_per_metre_J_m"
+    ]
+    key = list(zip(df.case, df.surface, df.model))
+    df = df.copy()
+    df["ratio_to_forward"] = [
+        r / fwd.get(k, math.nan) if fwd.get(k, 0.0) else math.nan
+        for r, k in zip(df.energy_per_metre_J_m, key)
+    ]
+    return df

@@ -1,5 +1,5 @@
 """The roller-angle study (paper section 3, Figs. 5-7), traction, lateral/yaw authority and
-efficiency, for both the exact and the printed model.
+efficiency, for the exact and the printed model, and on request the model ``slip``.
 
 The paper's case (section 3): M1 = M2 = M3 = M4 = 0.1 N m from rest for 25 s; it reports a
 steady speed of 1.17 m/s reached at t = 20 s and a time to 2/3 of it (0.78 m/s) that falls
@@ -40,7 +40,15 @@ from ..parallel import MAX_KERNEL_BATCH, ProgressFn, check_workers, progress_cal
 from ..simulate import simulate_batch, time_to_fraction, validate_run
 from ..surface import SURFACE_PRESETS, Surface, load_surface_library, surface_preset
 from ..vehicle import MAX_ROLLER_ANGLE_RAD, Vehicle, paper_table_1
-from .efficiency import DEFAULT_SPEED_M_S, efficiency_cases, kernel_params, steady_twist
+from .efficiency import (
+    DEFAULT_SPEED_M_S,
+    efficiency_cases,
+    kernel_params,
+    slip_efficiency_cases,
+    slip_steady_state,
+    steady_twist,
+    with_ratio_to_forward,
+)
 
 #: The paper's drive in section 3: 0.1 N m on every wheel.
 PAPER_TORQUE_NM = 0.1
@@ -59,8 +67,19 @@ PATTERNS: dict[str, tuple[float, float, float, float]] = {
 }
 
 #: The models the study runs by default: every registered model with a linear form (the
-#: no-slip family: the closed forms, the authority and efficiency tables need one).
+#: no-slip family, the paper's subject: exact and printed).
 MODELS = tuple(n for n in model_names() if get_model(n).form is not None)
+#: Every model the study can run (``models=``): the default ones and ``slip``, whose wheels
+#: slide on the floor. For ``slip`` the steady speed comes from a Newton solve of its
+#: right-hand side, the lateral/yaw authority table is not made (from rest its contact
+#: forces start at zero and build up with the creep: no instantaneous authority), and the
+#: efficiency rows come from :func:`.efficiency.slip_efficiency_cases` (forward and
+#: lateral; same torques and same speed as the exact model).
+ALL_MODELS = model_names()
+
+
+def _has_form(model: str) -> bool:
+    return get_model(model).form is not None
 
 
 # ---- checks of user input -----------------------------------------------------------------------
@@ -216,7 +235,11 @@ def simulate_cases(
     out = []
     for c, veh, tr in zip(cases, vehicles, batch.trajectories):
         equal = veh.has_equal_roller_angles
-        sol = steady_twist(veh, c.surface, c.torques_Nm, tr.twist[-1], c.model, dt_s)
+        if _has_form(c.model):
+            sol = steady_twist(veh, c.surface, c.torques_Nm, tr.twist[-1], c.model, dt_s)
+        else:  # slip: Newton on its own right-hand side from the end of the run
+            full = slip_steady_state(veh, c.surface, c.torques_Nm, tr.states[-1], dt_s)
+            sol = None if full is None else full[3:6]
         v_star = float(math.hypot(sol[0], sol[1])) if sol is not None else math.nan
         speed = tr.speed
         target = c.target_speed_m_s if c.target_speed_m_s is not None else v_star
@@ -256,6 +279,8 @@ def simulate_cases(
             "adhesion_use_end": tr.adhesion_use[-1].tolist(),
             "adhesion_limit_N": lim.tolist(),
             "max_adhesion_use": float(np.max(tr.adhesion_use)),
+            "no_slip_model": bool(get_model(c.model).no_slip),
+            "adhesion_exceeded_from_s": tr.validity()["adhesion_exceeded_from_s"],
             "accel_start": tr.accel[0].tolist(),
             "t": tr.t,
             "twist": tr.twist,
@@ -388,7 +413,9 @@ def _summary_table(recs: list[dict[str, Any]]) -> pd.DataFrame:
                 r["motor_energy_J"] / r["distance_m"] if r["distance_m"] > 0 else math.nan
             ),
             "max_adhesion_use": r["max_adhesion_use"],
-            "slip_predicted": r["max_adhesion_use"] > 1.0,
+            # a no-slip run that demands more than the adhesion (slip bounds the force)
+            "slip_predicted": bool(r["no_slip_model"] and r["max_adhesion_use"] > 1.0),
+            "adhesion_exceeded_from_s": r["adhesion_exceeded_from_s"],
         }
         rows.append(row)
     return pd.DataFrame(rows)
@@ -436,8 +463,8 @@ def lateral_yaw_table(
         equal = veh.has_equal_roller_angles
         for s in surfaces:
             for model in models:
-                if not get_model(model).supports(veh):
-                    continue
+                if not get_model(model).supports(veh) or not _has_form(model):
+                    continue  # slip has no instantaneous authority from rest (ALL_MODELS)
                 p = kernel_params(veh, s, model, dt_s)
                 b = KERNEL_PARAMS.get(p, "B")
                 for name, pat in PATTERNS.items():
@@ -544,7 +571,8 @@ def run_roller_angle_study(
             (wheels 1..4; exact model only).
         surfaces: Surface objects or names (``"all"``: every preset / library entry).
         out_dir: output directory (staged: written only when complete).
-        models: names of registered models (:data:`mecanum.dynamics.MODELS`).
+        models: names of registered models (:data:`ALL_MODELS`; default :data:`MODELS`,
+            the no-slip ones; ``slip`` as described at :data:`ALL_MODELS`).
         duration_s, dt_s: run length and RK4 step [s] (paper section 3: 0.1 N m, 25 s).
         workers, scheduler: run on Dask (see :func:`mecanum.parallel.run_tasks`).
         progress: None, a callable (stage, done, total) or a rich Progress.
@@ -566,10 +594,10 @@ def run_roller_angle_study(
     t_all = time.perf_counter()
     report = progress_callback(progress)
     for m in models:
-        if m not in MODELS:
-            raise UserInputError("--model", m, f"one of {MODELS}")
+        if m not in ALL_MODELS:
+            raise UserInputError("--model", m, f"one of {', '.join(ALL_MODELS)}")
     if not models:
-        raise UserInputError("--model", "none", f"one or more of {MODELS}")
+        raise UserInputError("--model", "none", f"one or more of {', '.join(ALL_MODELS)}")
     base = vehicle if vehicle is not None else paper_table_1()
     sets: list[tuple[float, ...]] = []
     for a in angles_deg:
@@ -620,7 +648,10 @@ def run_roller_angle_study(
     # 3. efficiency: steady torques at a common speed, checked by runs from rest
     t0 = time.perf_counter()
     vehicles = [(_label(s), base.with_roller_angles(np.radians(s))) for s in sets]
-    eff = efficiency_cases(vehicles, surfs, models, speed, dt_s=dt_s)
+    eff = efficiency_cases(vehicles, surfs, [m for m in models if _has_form(m)], speed, dt_s=dt_s)
+    if "slip" in models:
+        slip_eff = slip_efficiency_cases(vehicles, surfs, speed, dt_s=dt_s)
+        eff = with_ratio_to_forward(pd.concat([eff, slip_eff], ignore_index=True))
     eff_recs = _run_cases(
         _efficiency_runs(eff, base, surfs),
         base,
