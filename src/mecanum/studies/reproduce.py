@@ -9,12 +9,13 @@ tracking) and the errata, written as PNG figures, CSV tables and one self-contai
 from __future__ import annotations
 
 import html
+import math
 import platform
 import re
 import shlex
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -168,6 +169,10 @@ class Setting:
     integrator_check: bool
     all_figures: bool = True
     identify_surfaces: tuple[str, ...] | None = None
+    #: the section "Where wheel slip matters" (full only; quick says it skipped it)
+    slip_section: bool = True
+    #: the MuJoCo validation section, when the extra is installed (full only)
+    validation: bool = True
 
     def describe(self) -> str:
         """One sentence for the report: what this setting ran."""
@@ -226,6 +231,8 @@ QUICK = Setting(
     False,
     all_figures=False,
     identify_surfaces=("concrete", "wood"),
+    slip_section=False,
+    validation=False,
 )
 
 
@@ -579,6 +586,12 @@ def reproduce(
                 err = _errata_tables_only(stage / "errata", setting.errata_angles_deg)
             sec = rep.section("The paper's printed equations against the exact model", "errata")
             _errata_section(sec, err, stage / "errata")
+
+        # ---- beyond the paper: wheel slip, MuJoCo validation (full only) -------------------
+        with timed("Where wheel slip matters"):
+            _slip_step(rep, stage, vehicle, setting, result)
+        with timed("MuJoCo validation"):
+            _validation_step(rep, stage, vehicle, setting, result)
 
         # ---- what is missing, provenance, timings ----------------------------------------
         miss = rep.section("What did not survive in the paper, and what stands in", "missing")
@@ -1171,3 +1184,294 @@ def check_out_dir(out: Path) -> None:
     """Refuse an output path that is an existing file."""
     if out.exists() and not out.is_dir():
         raise UserInputError("--out", str(out), "a directory (it is an existing file)")
+
+
+# ---- where wheel slip matters (model slip against exact) ------------------------------------
+#: Roller angles of the slip section's efficiency tables shown in the report [deg] (the CSV
+#: has every angle run; our choice: the ends and the middle of the study's range).
+_SLIP_TABLE_ANGLES_DEG = (30.0, 45.0, 60.0)
+
+
+def _slip_step(
+    rep: Report, stage: Path, vehicle: Vehicle, setting: Setting, result: ReproduceResult
+) -> None:
+    """The wheel-slip section in full mode; in quick mode a line saying it was skipped."""
+    if not setting.slip_section:
+        sec = rep.section("Where wheel slip matters: the model slip against exact", "wheel-slip")
+        sec.text(
+            "Skipped in quick mode: the model slip against exact (traction-limited "
+            "acceleration, onset of adhesion use > 1, lateral efficiency with roller losses). "
+            "Run mecanum reproduce without --quick for it."
+        )
+        return
+    surfaces = (
+        list(SURFACE_PRESETS.values())
+        if setting.surfaces == "all"
+        else [SURFACE_PRESETS[n] for n in setting.surfaces]
+    )
+    result.key_numbers["wheel_slip"] = where_slip_matters(
+        rep, stage / "slip", vehicle, setting.angles_deg, surfaces
+    )
+
+
+def where_slip_matters(
+    rep: Report,
+    folder: Path,
+    vehicle: Vehicle,
+    angles_deg: Sequence[float],
+    surfaces: Sequence[Surface],
+    torques_Nm: Sequence[float] | None = None,
+) -> dict[str, Any]:
+    """The report section "Where wheel slip matters" (:mod:`.slip_study`): forward
+    acceleration against torque per floor (exact and slip, theta_x g, the onset of
+    adhesion use > 1) and lateral efficiency with roller losses against the roller angle.
+    Writes ``folder/acceleration_vs_torque.csv``, ``lateral_efficiency.csv`` and two
+    PNG figures; returns the section's key numbers (JSON-able)."""
+    from ..plots import save
+    from ..plots import slip as PS
+    from .efficiency import efficiency_cases, slip_efficiency_cases, with_ratio_to_forward
+    from .slip_study import (
+        SWEEP_TORQUES_NM,
+        lateral_efficiency_table,
+        onset_table,
+        traction_limited_acceleration,
+    )
+
+    acc = traction_limited_acceleration(vehicle, surfaces, torques_Nm or SWEEP_TORQUES_NM)
+    vehicles = [(f"{a:g}", vehicle.with_roller_angles(math.radians(a))) for a in angles_deg]
+    ex = efficiency_cases(vehicles, surfaces, ["exact"], directions=("forward", "lateral"))
+    eff = with_ratio_to_forward(
+        pd.concat([ex, slip_efficiency_cases(vehicles, surfaces)], ignore_index=True)
+    )
+    csv = {"acceleration_vs_torque.csv": acc, "lateral_efficiency.csv": eff}
+    for name, df in csv.items():
+        atomic_write_text(folder / name, df.to_csv(index=False, float_format="%.10g"))
+    onset = onset_table(acc)
+    lat = lateral_efficiency_table(eff)
+    save(PS.traction_limited_acceleration(acc), folder / "acceleration_vs_torque.png")
+    fig = PS.lateral_efficiency(eff)
+    if fig is not None:
+        save(fig, folder / "lateral_efficiency.png")
+
+    sec = rep.section("Where wheel slip matters: the model slip against exact", "wheel-slip")
+    window = float(acc.attrs.get("window_s", 0.5))
+    top = float(acc.torque_Nm.max())
+    slip_top = acc[(acc.model == "slip") & (acc.torque_Nm == top)].set_index("surface")
+    over = float(np.max(acc[acc.model == "slip"].eval("accel_m_s2 / adhesion_bound_m_s2")))
+    grip = acc[(acc.model == "exact") & ~np.isfinite(acc.adhesion_exceeded_from_s.astype(float))]
+    agree = []
+    for row in grip.itertuples(index=False):
+        sl = acc[(acc.model == "slip") & (acc.surface == row.surface)]
+        sl = sl[sl.torque_Nm == row.torque_Nm]
+        if len(sl) and row.accel_m_s2 > 0:
+            agree.append(abs(float(sl.accel_m_s2.iloc[0]) / row.accel_m_s2 - 1.0))
+    closed = float(
+        np.max(np.abs(acc[acc.model == "exact"].eval("accel_m_s2 - accel_exact_closed_m_s2")))
+    )
+    sec.text(
+        "The no-slip models assume the floor can carry any force a wheel demands. Here the "
+        "model slip (wheel spin rates as states, each contact sliding along its roller axis "
+        "within the adhesion ellipse, roller losses; docs/slip.md) is run beside the exact "
+        f"model. Equal torques per wheel from rest at 45 deg, mean acceleration over the "
+        f"first {window:g} s (our choice): the exact model's grows linearly with the torque "
+        f"(closed form v*(1 - exp(-T/tau))/T, met to {closed:.1g} m/s^2) on every floor; "
+        "slip's saturates once the wheels spin, near the sliding limit "
+        "a_slide = 4 cos(delta) F_max / m and never above theta_x g (largest ratio to it: "
+        f"{over:.3f}). Where the grip suffices the two agree to "
+        f"{max(agree) if agree else float('nan'):.1g} (relative). The exact model's runs "
+        "report adhesion use > 1 (the AdhesionExceededWarning and the run summary's "
+        "adhesion_exceeded_from_s) from the onset torque "
+        "M = F0 P R + R m_eff cos(delta) F_max / m on."
+    )
+    sec.figure(
+        folder / "acceleration_vs_torque.png",
+        f"Mean forward acceleration over the first {window:g} s [m/s^2, log scale] against "
+        "the torque per wheel [N m], colour = floor, line style = model: the exact "
+        "(no-slip) model grows linearly, slip saturates once its wheels spin; thin dashed "
+        "lines: each floor's bound theta_x g; triangles: the first torque of the sweep at "
+        "which the exact run reports adhesion use > 1 (invalid from there).",
+    )
+    if (folder / "lateral_efficiency.png").exists():
+        sec.figure(
+            folder / "lateral_efficiency.png",
+            "Lateral travel against the roller angle [deg], exact (no roller losses) and "
+            "slip (illustrative roller losses, docs/slip.md), colour = floor: energy per "
+            "metre at 0.5 m/s [J/m] (left), its ratio to forward travel (middle; forward "
+            "costs the same in both models, the rollers do not spin), and the lateral speed "
+            "slip holds under the exact model's torques, as a fraction of 0.5 m/s (right).",
+        )
+    sec.table(
+        onset,
+        "Onset of wheel slip per floor (45 deg): closed forms and the sweep",
+        "slip-onset",
+        digits=3,
+    )
+    sel = lat[lat["roller angle [deg]"].isin(_SLIP_TABLE_ANGLES_DEG)]
+    sec.text(
+        "Lateral travel at 0.5 m/s. The exact model's rollers are lossless, so at small "
+        "roller angles lateral travel comes out cheaper than forward travel; slip's roller "
+        "losses (rolling resistance of the roller on the floor and bearing friction, "
+        "illustrative defaults) raise its cost. Under the exact model's torques slip moves "
+        "sideways far slower: the paper's drive margin over the breakaway F0 P R is small, "
+        "and the roller losses take most of it. The roller-level MuJoCo calibration "
+        "(docs/validation.md) finds the roller-spin loss near zero and a torque-proportional "
+        "loss instead, so these numbers show the model's behaviour, not a measured vehicle."
+    )
+    sec.table(
+        sel.assign(**{"roller angle [deg]": sel["roller angle [deg]"].map(lambda a: f"{a:g}")}),
+        "Lateral energy per metre, exact against slip (30, 45, 60 deg)",
+        "slip-lateral",
+        digits=3,
+    )
+    sec.files(
+        [f"{folder.name}/{n}" for n in csv],
+        "Full tables (CSV) beside this report:",
+    )
+    return {
+        "onset": onset.to_dict(orient="records"),
+        "slip_accel_at_max_torque_m_s2": {str(k): float(v) for k, v in slip_top.accel_m_s2.items()},
+        "max_slip_accel_over_theta_g": over,
+        "max_rel_diff_slip_exact_with_grip": max(agree) if agree else None,
+        "exact_vs_closed_form_max_abs_m_s2": closed,
+        "lateral_efficiency": lat.to_dict(orient="records"),
+    }
+
+
+# ---- validation against the roller-level MuJoCo model ----------------------------------------
+#: The report's reduced validation (our choices, to stay within the report's time budget;
+#: ``mecanum validate mujoco`` runs the full set): the four straight manoeuvres at 45 deg
+#: (forward, lateral, rotation fitted; the diagonal held out), the stiff contact only,
+#: 15 spheres per roller instead of 31 (2-3 % slower than the converged roller, see
+#: docs/validation.md), runs of two of the exact model's time constants, clipped to 4..6 s.
+REPORT_VALIDATION = {
+    "angles_deg": (45.0,),
+    "contacts": ("stiff",),
+    "spheres_per_roller": 15,
+    "run_length": {"factor": 2.0, "lo": 4.0, "hi": 6.0},
+    "curved": False,
+}
+
+
+def _validation_step(
+    rep: Report, stage: Path, vehicle: Vehicle, setting: Setting, result: ReproduceResult
+) -> None:
+    """The MuJoCo validation section (full mode, with the ``mujoco`` extra installed), or a
+    line saying why it was skipped and how to get it."""
+    import importlib.util
+
+    sec = rep.section("Validation against a roller-level MuJoCo model", "validation")
+    if not setting.validation:
+        sec.text(
+            "Skipped in quick mode. Run mecanum reproduce without --quick for a reduced "
+            "validation, or mecanum validate mujoco --out DIR for the full set."
+        )
+        return
+    if importlib.util.find_spec("mujoco") is None:
+        sec.text(
+            "Skipped: MuJoCo is not installed. Install the optional extra with "
+            'pip install "mecanum[mujoco]" (from a checkout: pip install ".[mujoco]") and '
+            "run again, or run mecanum validate mujoco --out DIR."
+        )
+        result.key_numbers["validation"] = {"skipped": "mujoco not installed"}
+        return
+    result.key_numbers["validation"] = validation_section(sec, stage / "validation", vehicle)
+
+
+def validation_section(sec: Section, folder: Path, vehicle: Vehicle) -> dict[str, Any]:
+    """Run the reduced validation (:data:`REPORT_VALIDATION`) into ``folder`` and fill
+    ``sec``: speed traces, ratio bars, a table per manoeuvre (fit or held out, speeds,
+    MuJoCo / exact, each calibrated model's error) and the timing. Returns key numbers."""
+    from ..surface import surface_preset
+    from ..validate.mjcf import RollerDesign
+    from ..validate.run import run_validation
+
+    cfg = REPORT_VALIDATION
+    surface = surface_preset("concrete")
+    doc = run_validation(
+        folder,
+        vehicle,
+        surface,
+        angles_deg=cfg["angles_deg"],
+        contacts=cfg["contacts"],
+        design=RollerDesign(spheres_per_roller=cfg["spheres_per_roller"]),
+        run_length=dict(cfg["run_length"]),
+        curved=cfg["curved"],
+    )
+    held = doc["max_rel_error_held_out_by_model"][doc["primary_contact"]]
+    cal = doc["calibration"][doc["primary_contact"]]
+    names = {"slip": "slip, calibrated", "efficiency": "exact x efficiency",
+             "rolling": "exact, effective (K, F0)"}  # fmt: skip
+    rows = []
+    for e in doc["manoeuvres"]:
+        turn = e["name"] == "rotation"
+        key = "omega_rad_s" if turn else "speed_m_s"
+        unit = "rad/s" if turn else "m/s"
+        ex, mj = abs(e["exact"][key]), abs(e["mujoco"][key])
+        row: dict[str, Any] = {
+            "manoeuvre": e["label"],
+            "role": "held out" if e["held_out"] else "fit",
+            "exact": f"{ex:.3f} {unit}",
+            "MuJoCo": f"{mj:.3f} {unit}",
+            "MuJoCo / exact [-]": mj / ex if ex > 0 else float("nan"),
+        }
+        for name, err in e["rel_error_calibrated"].items():
+            row[f"{names.get(name, name)} error [%]"] = (
+                100.0 * float(err) if err is not None else float("nan")
+            )
+        rows.append(row)
+    table = pd.DataFrame(rows)
+    params = "; ".join(
+        f"{names.get(n, n)}: "
+        + ", ".join(f"{k} = {v:.3g}" for k, v in c.get("parameters", {}).items())
+        for n, c in cal.items()
+    )
+    sec.text(
+        "The reduced models against a vehicle built roller by roller in MuJoCo "
+        f"{doc['mujoco_version']} (9 rollers per wheel, each a row of "
+        f"{cfg['spheres_per_roller']} spheres, stiff contact; docs/validation.md). This is "
+        "a reduced set for the report: the four straight manoeuvres at 45 deg on concrete "
+        "under 0.1 N m, each run from the exact model's steady twist; the calibration fits "
+        "forward, lateral and rotation and predicts the diagonal. The full set (three roller "
+        "angles, the curved run with mixed angles, two contact settings, finer rollers) is "
+        "mecanum validate mujoco --out DIR."
+    )
+    for name, caption in (
+        ("speeds.png", "Speed [m/s] (yaw rate [rad/s] for the rotation) against time [s] of "
+         "each manoeuvre in MuJoCo, the exact model and uncalibrated slip, each started "
+         "from the exact model's steady twist (the steps are the extrapolation resets)."),
+        ("ratios.png", "Top: steady speed (yaw rate for the rotation) of the roller-level "
+         "model over the rigid exact model's, per manoeuvre. Bottom: error [%, log scale] of "
+         "each calibrated reduced model against MuJoCo, fitted manoeuvres marked, with the "
+         "5 % goal."),
+    ):  # fmt: skip
+        if (folder / name).exists():
+            sec.figure(folder / name, caption)
+    sec.table(
+        table,
+        "Reduced validation: steady speeds and errors of the calibrated models",
+        "validation-table",
+        digits=3,
+    )
+    worst = ", ".join(
+        f"{names.get(n, n)} {100 * v:.1f} %" for n, v in held.items() if v is not None
+    )
+    sec.text(
+        f"Largest held-out error: {worst}. Fitted parameters: {params}. The reduced model "
+        f"ran {doc['speed_ratio_reduced_vs_mujoco']:.0f} times faster than MuJoCo per "
+        "simulated second in this run (wall time, exact model at 1 ms against MuJoCo at "
+        "0.5 ms, same machine)."
+    )
+    sec.files(
+        ["validation/validation.json", "validation/validation.csv", "validation/model.xml"],
+        "Files of this validation beside the report (model.xml opens in MuJoCo's viewer):",
+    )
+    return {
+        "mujoco_version": doc["mujoco_version"],
+        "setting": {k: (list(v) if isinstance(v, tuple) else v) for k, v in cfg.items()},
+        "max_rel_error_held_out": doc["max_rel_error_held_out"],
+        "max_rel_error_held_out_by_model": held,
+        "speed_ratio_reduced_vs_mujoco": doc["speed_ratio_reduced_vs_mujoco"],
+        "ratio_mujoco_vs_exact": {
+            e["label"]: e["ratio_mujoco_vs_exact"] for e in doc["manoeuvres"]
+        },
+    }

@@ -149,7 +149,9 @@ def traction_limited_acceleration(
                     "slip_energy_J": float(summ.get("slip_energy_J", math.nan)),
                 }
             )
-    return pd.DataFrame(rows)
+    df = pd.DataFrame(rows)
+    df.attrs["window_s"] = n * dt_s
+    return df
 
 
 def onset_table(acc: pd.DataFrame) -> pd.DataFrame:

@@ -91,13 +91,15 @@ def run_validation(
     progress: Callable[[str], None] | None = None,
     design: RollerDesign | None = None,
     run_length: dict[str, float] | None = None,
+    curved: bool = True,
 ) -> dict[str, Any]:
     """Run the whole validation and write its files into ``out`` (module docstring).
 
     ``quick``: only the first angle's forward, lateral and rotation plus the curved run,
     15 spheres per roller and runs of three time constants (6..12 s); for CI and smoke
     tests, not for numbers. ``design`` and ``run_length`` (keywords of
-    :func:`.manoeuvres.run_duration`) override the roller design and the run lengths.
+    :func:`.manoeuvres.run_duration`) override the roller design and the run lengths;
+    ``curved=False`` leaves out the curved run with mixed roller angles (full set only).
     """
     mujoco = import_mujoco()
     say = progress or (lambda s: None)
@@ -107,7 +109,7 @@ def run_validation(
         mans = manoeuvre_set(angles_deg[:1], names=FIT_NAMES, curved=True)
         length = {"factor": 3.0, "lo": 6.0, "hi": 12.0}
     else:
-        mans = manoeuvre_set(angles_deg)
+        mans = manoeuvre_set(angles_deg, curved=curved)
         length = {}
     length.update(run_length or {})
     mid = sorted(angles_deg)[len(angles_deg) // 2] if not quick else angles_deg[0]
