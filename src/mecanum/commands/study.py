@@ -116,7 +116,9 @@ def register(app: typer.Typer) -> None:
             Optional[list[str]],  # noqa: UP045
             typer.Option(
                 metavar=choices(model_names()),
-                help="Dynamic model (repeatable). Default: every model.",
+                help="Dynamic model (repeatable). Default: exact and paper (the no-slip "
+                "models); add --model slip for wheel slip on the floor (no lateral/yaw "
+                "authority table; efficiency forward and lateral only).",
             ),
         ] = None,
         duration: Annotated[float, typer.Option(help="Run length (s) (paper: 25 s).")] = 25.0,
@@ -182,6 +184,14 @@ def register(app: typer.Typer) -> None:
             str, typer.Option(help="Roller angles (deg) of the tables (START:STOP:STEP or list).")
         ] = "30:60:5",
         dt: Annotated[float, typer.Option(help="RK4 step (s).")] = 0.001,
+        model: Annotated[
+            Optional[list[str]],  # noqa: UP045
+            typer.Option(
+                metavar=choices(model_names()),
+                help="Also show this model beside exact and printed where a run makes sense "
+                "(errata 3, 4, 7; repeatable), e.g. slip.",
+            ),
+        ] = None,
         quiet: Annotated[
             bool, typer.Option("--quiet", "-q", help="No progress or summary.")
         ] = False,
@@ -195,11 +205,13 @@ def register(app: typer.Typer) -> None:
         from .options import parse_angles_deg
 
         a = parse_angles_deg(angles)
+        for m in model or []:
+            check_choice("--model", m, model_names())
         surf = _surfaces([surface], surfaces)[0]
         check_errata_inputs(paper_table_1(), surf, dt)
         out = output_dir(out)
         with _progress(quiet) as prog:
-            res = run_errata(out, None, surf, a, dt, prog)
+            res = run_errata(out, None, surf, a, dt, prog, extra_models=tuple(model or ()))
         if not quiet:
             for r in res.results:
                 typer.echo(f"erratum {r.number}: {r.title}")

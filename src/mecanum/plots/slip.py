@@ -10,10 +10,9 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from matplotlib.axes import Axes
 from matplotlib.figure import Figure, SubFigure
 
-from . import new_axes, new_figure
+from . import new_figure
 from .study import _legend_outside, _ls
 
 
@@ -21,40 +20,50 @@ def _floor_colours(floors: list[str]) -> dict[str, str]:
     return {f: f"C{j}" for j, f in enumerate(floors)}
 
 
-def traction_limited_acceleration(acc: pd.DataFrame, *, ax: Axes | None = None) -> Axes | None:
+def traction_limited_acceleration(
+    acc: pd.DataFrame, *, fig: Figure | SubFigure | None = None
+) -> Figure | SubFigure | None:
     """Mean forward acceleration vx(T)/T [m/s^2] against the torque per wheel [N m], per
     floor (colour) and model (line style), with each floor's bound theta_x g (thin dashed)
     and the onset of adhesion use > 1 of the exact model's run (triangle: the first torque
-    of the sweep whose run reports it). Draws on ``ax`` (default: a new figure)."""
+    of the sweep whose run reports it). Two panels: the whole range and a zoom on the
+    bounds. Drawn into ``fig`` (default: a new figure); returns the Figure."""
     if acc.empty:
         return None
-    ax = new_axes(ax, (8.0, 4.6))
+    fig = new_figure(fig, (12.0, 4.4))
+    axs = fig.subplots(1, 2)
     floors = list(dict.fromkeys(acc.surface))
     colours = _floor_colours(floors)
     models = list(dict.fromkeys(acc.model))
     tq = acc.torque_Nm
-    for f in floors:
-        g = acc[acc.surface == f]
-        for m in models:
-            gm = g[g.model == m].sort_values("torque_Nm")
-            ax.plot(gm.torque_Nm, gm.accel_m_s2, color=colours[f], ls=_ls(m), lw=1.4, marker=".")
-        bound = float(g.adhesion_bound_m_s2.iloc[0])
-        ax.hlines(bound, float(tq.min()), float(tq.max()), color=colours[f], lw=0.8, ls=(0, (4, 3)))
-        ex = g[(g.model == "exact") & np.isfinite(g.adhesion_exceeded_from_s.astype(float))]
-        if len(ex):
-            first = ex.sort_values("torque_Nm").iloc[0]
-            ax.plot(first.torque_Nm, first.accel_m_s2, "v", color=colours[f], ms=8, mec="k")
-    ax.set_xlabel("torque per wheel M [N m]")
-    ax.set_ylabel("mean forward acceleration $v_x(T)/T$ [m/s$^2$]")
+    for ax in axs:
+        for f in floors:
+            g = acc[acc.surface == f]
+            for m in models:
+                gm = g[g.model == m].sort_values("torque_Nm")
+                ax.plot(gm.torque_Nm, gm.accel_m_s2, color=colours[f], ls=_ls(m), lw=1.4,
+                        marker=".")  # fmt: skip
+            bound = float(g.adhesion_bound_m_s2.iloc[0])
+            ax.hlines(bound, float(tq.min()), float(tq.max()), color=colours[f], lw=0.8,
+                      ls=(0, (4, 3)))  # fmt: skip
+            ex = g[(g.model == "exact") & np.isfinite(g.adhesion_exceeded_from_s.astype(float))]
+            if len(ex):
+                first = ex.sort_values("torque_Nm").iloc[0]
+                ax.plot(first.torque_Nm, first.accel_m_s2, "v", color=colours[f], ms=8, mec="k")
+        ax.set_xlabel("torque per wheel M [N m]")
+        ax.set_ylabel("mean forward acceleration $v_x(T)/T$ [m/s$^2$]")
+        ax.grid(True, alpha=0.3)
+    top = 1.15 * float(acc.adhesion_bound_m_s2.max())
+    axs[1].set_ylim(0.0, top)
+    axs[0].set_title("Whole range: exact grows linearly")
+    axs[1].set_title(r"Zoom: slip saturates below $\theta_x g$")
     window = acc.attrs.get("window_s")
-    ax.set_title(
-        "Forward acceleration from rest: no-slip (exact) against wheel slip"
+    fig.suptitle(
+        "Forward acceleration from rest, equal torques: no-slip (exact) against wheel slip"
         + (f" (T = {window:g} s)" if window else "")
     )
-    ax.set_yscale("log")
-    ax.grid(True, alpha=0.3, which="both")
     _legend_outside(
-        ax,
+        axs[1],
         colours,
         models,
         [
@@ -63,7 +72,7 @@ def traction_limited_acceleration(acc: pd.DataFrame, *, ax: Axes | None = None) 
         ],
         title="floor",
     )
-    return ax
+    return fig
 
 
 def lateral_efficiency(

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..dynamics import exact, integrate, model_form, paper
+from ..dynamics import exact, get_model, integrate, model_form, paper
 from ..dynamics import kernel as K
 from ..dynamics.exact import mass_matrix
 from ..dynamics.model import pack
@@ -261,8 +261,11 @@ def erratum_2(base: Vehicle, angles_deg: Sequence[float]) -> ErratumResult:
 
 
 # ---- erratum 3 ------------------------------------------------------------------------
-def erratum_3(base: Vehicle, surface: Surface, dt_s: float) -> ErratumResult:
-    """Lateral / yaw torque patterns: the lateral pattern gives no vy in eq. 28."""
+def erratum_3(
+    base: Vehicle, surface: Surface, dt_s: float, extra_models: Sequence[str] = ()
+) -> ErratumResult:
+    """Lateral / yaw torque patterns: the lateral pattern gives no vy in eq. 28.
+    ``extra_models`` (e.g. ``("slip",)``) add their lateral run to the figure and numbers."""
 
     rows = []
     for a in (40.0, 45.0):
@@ -286,15 +289,21 @@ def erratum_3(base: Vehicle, surface: Surface, dt_s: float) -> ErratumResult:
     df = pd.DataFrame(rows)
     v45 = base.with_roller_angles(math.radians(45.0))
     m = np.asarray(PATTERNS["lateral"]) * PAPER_TORQUE_NM
-    lateral = simulate_batch([v45, v45], surface, m, 5.0, dt_s, model=list(COMPARED))
+    run_models = [*COMPARED, *extra_models]
+    lateral = simulate_batch([v45] * len(run_models), surface, m, 5.0, dt_s, model=run_models)
     t, st = lateral.t, lateral.states
+    curves = {"exact: vy": st[:, 0, 4], "printed eq. 28: vy": st[:, 1, 4]}
+    styles = {"exact: vy": "-", "printed eq. 28: vy": "--"}
+    for k, name in enumerate(extra_models, start=2):
+        curves[f"{name}: vy"] = st[:, k, 4]
+        styles[f"{name}: vy"] = ":"
     fig = lines(
         t,
-        {"exact: vy": st[:, 0, 4], "printed eq. 28: vy": st[:, 1, 4]},
+        curves,
         "time t [s]",
         "lateral speed $V_y$ [m/s]",
         "Lateral pattern M = 0.1 (-1, 1, 1, -1) N m at 45 deg",
-        {"exact: vy": "-", "printed eq. 28: vy": "--"},
+        styles,
     )
     sel = df[(df.roller_angle_deg == 45.0) & (df.pattern == "lateral")]
     nums = {
@@ -302,7 +311,9 @@ def erratum_3(base: Vehicle, surface: Surface, dt_s: float) -> ErratumResult:
         "lateral_ay_printed_45_m_s2": float(sel[sel.model == "printed"].ay_m_s2.iloc[0]),
         "vy_after_5s_exact_m_s": float(st[-1, 0, 4]),
         "vy_after_5s_printed_m_s": float(st[-1, 1, 4]),
-    }
+        **{f"vy_after_5s_{name}_m_s": float(st[-1, k, 4]) for k, name in
+           enumerate(extra_models, start=2)},
+    }  # fmt: skip
     text = (
         "Eq. (28) drives vy and the yaw rate with the same pattern M1 - M2 + M3 - M4. The "
         "kinematics give -M1 + M2 + M3 - M4 for vy and -M1 + M2 - M3 + M4 for yaw. Under the "
@@ -312,6 +323,11 @@ def erratum_3(base: Vehicle, surface: Surface, dt_s: float) -> ErratumResult:
         "produces lateral and yaw acceleration together, where the exact model turns on the "
         "spot. The printed lateral response scales with cot d / (A + D) (about sin 2d, "
         "largest at 45 deg), the exact one with tan d / (m + 4 J1 tan^2 d / R^2)."
+    ) + "".join(
+        f" The model {name} (shown for comparison) reaches vy = "
+        f"{nums[f'vy_after_5s_{name}_m_s']:.3g} m/s after 5 s (exact: "
+        f"{nums['vy_after_5s_exact_m_s']:.3g} m/s)."
+        for name in extra_models
     )
     return ErratumResult(
         3, "Lateral and yaw torque patterns", text, df, {"erratum3_lateral.png": fig}, nums
@@ -319,8 +335,29 @@ def erratum_3(base: Vehicle, surface: Surface, dt_s: float) -> ErratumResult:
 
 
 # ---- erratum 4 ------------------------------------------------------------------------
-def erratum_4(base: Vehicle, surface: Surface, dt_s: float) -> ErratumResult:
-    """Independent wheel coordinates: no nonholonomic coupling / Coriolis term."""
+def _run_other(
+    vehicle: Vehicle, surface: Surface, torques: np.ndarray, duration_s: float, dt_s: float,
+    model: str,
+) -> dict[str, Any]:  # fmt: skip
+    """A constant-torque run from rest of a model without a linear form (e.g. ``slip``),
+    as :func:`_run` returns it; its slip and roller losses count as resistance here."""
+    tr = simulate(vehicle, surface, torques, duration_s, dt_s, model=model)
+    summ = tr.summary()
+    losses = sum(summ.get(f"{k}_energy_J", 0.0) for k in ("slip", "roller"))
+    return {
+        "t": tr.t,
+        "states": np.concatenate([tr.pose, tr.twist], axis=1),
+        "E_motor": summ["motor_energy_J"],
+        "E_res": summ["resistance_energy_J"] + losses,
+        "dKE": summ["kinetic_energy_change_J"],
+    }
+
+
+def erratum_4(
+    base: Vehicle, surface: Surface, dt_s: float, extra_models: Sequence[str] = ()
+) -> ErratumResult:
+    """Independent wheel coordinates: no nonholonomic coupling / Coriolis term.
+    ``extra_models`` (e.g. ``("slip",)``) add their run of the same manoeuvre."""
 
     v = base.with_roller_angles(math.radians(45.0))
     # A turning manoeuvre: forward drive plus a yaw pattern (our choice of magnitudes).
@@ -330,6 +367,7 @@ def erratum_4(base: Vehicle, surface: Surface, dt_s: float) -> ErratumResult:
         "exact": _run(v, surface, m, duration, dt_s, "exact"),
         "exact without Coriolis": _run(v, surface, m, duration, dt_s, "exact", coriolis=False),
         "printed eq. 28": _run(v, surface, m, duration, dt_s, "paper"),
+        **{name: _run_other(v, surface, m, duration, dt_s, name) for name in extra_models},
     }
     rows = []
     for name, r in runs.items():
@@ -602,9 +640,14 @@ def erratum_6(base: Vehicle, angles_deg: Sequence[float]) -> ErratumResult:
 
 # ---- paper.py point 2 (erratum 7): "-4 Mc" in rows 2-3 of eq. 28 -------------------------
 def erratum_7(
-    base: Vehicle, surface: Surface, dt_s: float, duration_s: float = 25.0
+    base: Vehicle,
+    surface: Surface,
+    dt_s: float,
+    duration_s: float = 25.0,
+    extra_models: Sequence[str] = (),
 ) -> ErratumResult:
-    """Rows 2-3 of eq. 28 printed with "- 4 Mc": resistance="pattern" vs "literal"."""
+    """Rows 2-3 of eq. 28 printed with "- 4 Mc": resistance="pattern" vs "literal".
+    ``extra_models`` (e.g. ``("slip",)``) add their run under the same torques."""
 
     rows, series = [], {}
     t = None
@@ -615,6 +658,7 @@ def erratum_7(
             ("exact", "exact", {}),
             ("printed, pattern reading", "paper", {"resistance": "pattern"}),
             ("printed, literal -4Mc", "paper", {"resistance": "literal"}),
+            *((name, name, {}) for name in extra_models),
         ):
             tr = simulate(v, surface, m, duration_s, dt_s, model=model, record_every=10, **opts)
             t = tr.t
@@ -639,7 +683,7 @@ def erratum_7(
         "time t [s]",
         "lateral speed $V_y$ [m/s]",
         "Fig. 5 - V_y under M_i = 0.1 N m: eq. 28 read with pattern vs literal -4Mc (45 deg)",
-        {k: s for k, s in zip(series, ("-", "--", ":"))},
+        {k: s for k, s in zip(series, ("-", "--", ":", "-."))},
     )
     lit = df[(df.model == "printed, literal -4Mc") & (df.roller_angle_deg == 45.0)].iloc[0]
     nums = {
@@ -701,24 +745,31 @@ def errata_report(
     angles_deg: Sequence[float] = DEFAULT_ANGLES_DEG,
     dt_s: float = 1e-3,
     progress: Any = None,
+    extra_models: Sequence[str] = (),
 ) -> list[ErratumResult]:
     """All seven comparisons (module docstring), figures as matplotlib Figures.
 
     ``vehicle`` defaults to the paper's Table 1 vehicle, ``surface`` to the concrete preset
-    (illustrative, calibrated on section 3's statements).
+    (illustrative, calibrated on section 3's statements). ``extra_models``: registered
+    models shown beside exact and printed where a simulated run makes sense (errata 3, 4
+    and 7, the runs; e.g. ``("slip",)``); the closed-form errata (1, 2, 5, 6) compare the
+    printed equations with the exact ones and have no third model.
     """
     base = vehicle if vehicle is not None else paper_table_1()
     surf = surface if surface is not None else surface_preset("concrete")
     check_errata_inputs(base, surf, dt_s)
+    extra = tuple(m for m in dict.fromkeys(extra_models) if m not in COMPARED)
+    for m in extra:
+        get_model(m, "--model")
     report = progress_callback(progress)
     jobs = [
         lambda: erratum_1(base, surf, angles_deg, dt_s),
         lambda: erratum_2(base, angles_deg),
-        lambda: erratum_3(base, surf, dt_s),
-        lambda: erratum_4(base, surf, dt_s),
+        lambda: erratum_3(base, surf, dt_s, extra),
+        lambda: erratum_4(base, surf, dt_s, extra),
         lambda: erratum_5(base, surf),
         lambda: erratum_6(base, angles_deg),
-        lambda: erratum_7(base, surf, dt_s),
+        lambda: erratum_7(base, surf, dt_s, extra_models=extra),
     ]
     out = []
     for i, job in enumerate(jobs):
@@ -783,12 +834,13 @@ def run_errata(
     angles_deg: Sequence[float] = DEFAULT_ANGLES_DEG,
     dt_s: float = 1e-3,
     progress: Any = None,
+    extra_models: Sequence[str] = (),
 ) -> ErrataOutput:
     """Write every erratum's table (``erratumN.csv``), figures (PNG), ``errata.md``,
     ``errata.html`` and ``errata.json`` (key numbers) into ``out_dir`` (staged)."""
 
     t0 = time.perf_counter()
-    results = errata_report(vehicle, surface, angles_deg, dt_s, progress)
+    results = errata_report(vehicle, surface, angles_deg, dt_s, progress, extra_models)
     out = Path(out_dir)
     files: dict[str, Path] = {}
     written = []

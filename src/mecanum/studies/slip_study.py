@@ -46,8 +46,8 @@ from ..vehicle import Vehicle
 ACCEL_WINDOW_S = 0.5
 #: Torques per wheel of the acceleration sweep [N m]. Our choice: from the paper's 0.1 N m
 #: to 1.2 N m, beyond the onset torque of every preset floor (0.15 N m on marble to about
-#: 0.3 N m on concrete at 45 deg).
-SWEEP_TORQUES_NM = tuple(float(x) for x in np.round(np.linspace(0.1, 1.2, 12), 4))
+#: 0.3 N m on concrete at 45 deg), denser around the onsets.
+SWEEP_TORQUES_NM = (0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.5, 0.6, 0.8, 1.0, 1.2)
 
 
 def sliding_limit_m_s2(vehicle: Vehicle, surface: Surface) -> float:
