@@ -1,17 +1,20 @@
 """Benchmark: `mecanum reproduce` end to end, cold (empty JIT cache) and warm.
 
 Targets: the full run, JIT compilation included, under 60 s on 2 cores (issue 5); the
-``--quick`` run at most a third of the full run's wall time, cold and warm (issue 15). Cold
+``--quick`` run at most a third of the full run's wall time, cold and warm (issue 14). Cold
 runs use an empty ``NUMBA_CACHE_DIR`` so that every compiled function is built from scratch;
 warm runs reuse that cache. Both settings are measured in the same session, each the
 other's baseline; the CPU time of the child process is printed beside the wall time (on a
 shared machine wall time also counts the waiting).
+Each run's per-step wall times (its reproduce.json) are printed too, and the ratios
+without the optional MuJoCo section (present only where the ``mujoco`` extra is installed).
 Merges ``{"reproduce": {...}}`` into ``bench/results.json``.
 Run: ``python bench/bench_reproduce.py`` (about 2-3 minutes).
 """
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -22,11 +25,15 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _results import merge_results  # noqa: E402
 
+STEPS: dict[str, dict[str, float]] = {}
 
-def run(args: list[str], cache: str) -> tuple[float, float]:
-    """Wall time and CPU time (user + system of the child) [s] of one reproduce run."""
+
+def run(args: list[str], cache: str, name: str) -> tuple[float, float]:
+    """Wall time and CPU time (user + system of the child) [s] of one reproduce run; its
+    per-step wall times (from reproduce.json) go into STEPS[name]."""
     env = dict(os.environ, NUMBA_CACHE_DIR=cache)
-    with tempfile.TemporaryDirectory() as out:
+    with tempfile.TemporaryDirectory() as tmp:
+        out = str(Path(tmp) / "out")
         before = os.times()
         t0 = time.perf_counter()
         subprocess.run(
@@ -37,6 +44,7 @@ def run(args: list[str], cache: str) -> tuple[float, float]:
         )
         wall = time.perf_counter() - t0
         after = os.times()
+        STEPS[name] = json.loads((Path(out) / "reproduce.json").read_text())["timings_s"]
         cpu = (after.children_user - before.children_user) + (
             after.children_system - before.children_system
         )
@@ -45,11 +53,11 @@ def run(args: list[str], cache: str) -> tuple[float, float]:
 
 def main() -> None:
     with tempfile.TemporaryDirectory() as cache:
-        cold_full = run([], cache)
-        warm_full = run([], cache)
+        cold_full = run([], cache, "full cold")
+        warm_full = run([], cache, "full warm")
     with tempfile.TemporaryDirectory() as cache:
-        cold_quick = run(["--quick"], cache)
-        warm_quick = run(["--quick"], cache)
+        cold_quick = run(["--quick"], cache, "quick cold")
+        warm_quick = run(["--quick"], cache, "quick warm")
     ratio_cold = cold_quick[0] / cold_full[0]
     ratio_warm = warm_quick[0] / warm_full[0]
     res = {
@@ -75,6 +83,23 @@ def main() -> None:
         print(f"{name:<20}{c[0]:>14.1f}{c[1]:>14.1f}{w[0]:>15.1f}{w[1]:>14.1f}")
     print(f"quick / full (wall): cold {ratio_cold:.2f}, warm {ratio_warm:.2f} (target <= 0.33)")
     print(f"target: full cold < 60 s -> {'met' if res['meets_target'] else 'NOT met'}")
+    # where the time goes: each step's wall time [s] in each run (reproduce.json)
+    steps = list(dict.fromkeys(k for t in STEPS.values() for k in t))
+    print(f"{'step':<44}" + "".join(f"{n:>12}" for n in STEPS))
+    for k in steps:
+        print(f"{k[:43]:<44}" + "".join(f"{STEPS[n].get(k, 0.0):>12.1f}" for n in STEPS))
+    res["steps_s"] = STEPS
+    mj = STEPS.get("full warm", {}).get("MuJoCo validation", 0.0)
+    if mj:  # the ratio the --quick target means without the optional MuJoCo section
+        res["quick_over_full_warm_without_mujoco"] = warm_quick[0] / (warm_full[0] - mj)
+        res["quick_over_full_cold_without_mujoco"] = cold_quick[0] / (
+            cold_full[0] - STEPS["full cold"].get("MuJoCo validation", 0.0)
+        )
+        print(
+            "quick / full without the MuJoCo section (wall): cold "
+            f"{res['quick_over_full_cold_without_mujoco']:.2f}, warm "
+            f"{res['quick_over_full_warm_without_mujoco']:.2f}"
+        )
     merge_results("reproduce", res)
 
 

@@ -303,3 +303,22 @@ def test_run_errata_writes(tmp_path):
     md = (tmp_path / "e" / "errata.md").read_text()
     assert md.count("### Erratum") == 7
     assert all(p.is_file() for p in out.files.values())
+
+
+def test_errata_with_the_slip_model_beside():
+    """--model slip adds the wheel-slip model to the simulated errata: under equal torques
+    it runs straight (no vy, no yaw: symmetry) at the exact model's speed, its turning run
+    closes the energy balance with its slip and roller losses, and its lateral run is
+    slower than the exact one's (the rollers spin and lose energy)."""
+    res = {
+        r.number: r for r in errata_report(angles_deg=(45.0,), dt_s=2e-3, extra_models=("slip",))
+    }
+    e7 = res[7].table
+    sl, ex = e7[e7.model == "slip"].iloc[0], e7[e7.model == "exact"].iloc[0]
+    assert abs(sl.vy_final_m_s) < 1e-12 and abs(sl.omega_final_rad_s) < 1e-12
+    assert sl.vx_final_m_s == pytest.approx(ex.vx_final_m_s, rel=1e-3)
+    e4 = res[4].table.set_index("model").loc["slip"]
+    assert abs(e4.energy_balance_residual_J) < 1e-4 * e4.motor_energy_J
+    n3 = res[3].numbers
+    assert 0.0 < n3["vy_after_5s_slip_m_s"] < n3["vy_after_5s_exact_m_s"]
+    assert "slip: vy" in [line.get_label() for line in res[3].figures["erratum3_lateral.png"].lines]
