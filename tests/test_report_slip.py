@@ -156,3 +156,45 @@ def test_cli_study_and_errata_with_model_slip(tmp_path, capsys) -> None:
     err = capsys.readouterr().err
     assert "sideways" in err and "Traceback" not in err
     assert not (tmp_path / "e").exists()
+
+
+def test_report_sections_fit_the_page_and_say_what_was_skipped(tmp_path, monkeypatch) -> None:
+    """The wheel-slip section (small sizes) and the validation lines in a report opened in
+    headless Chromium: no element wider than the page, captions that are sentences."""
+    import importlib.util
+
+    from test_reproduce import _render
+
+    from mecanum.report import Report
+    from mecanum.studies.reproduce import (
+        FULL,
+        QUICK,
+        ReproduceResult,
+        _validation_step,
+        where_slip_matters,
+    )
+
+    rep = Report("Where wheel slip matters (test)")
+    floors = [surface_preset("marble"), surface_preset("concrete")]
+    key = where_slip_matters(rep, tmp_path / "slip", VEH, (30.0, 45.0), floors, (0.1, 0.2, 0.5))
+    assert key["max_slip_accel_over_theta_g"] <= 1.0 + 1e-3
+    _validation_step(rep, tmp_path, VEH, QUICK, ReproduceResult(tmp_path))
+    real = importlib.util.find_spec
+    monkeypatch.setattr(
+        importlib.util, "find_spec", lambda name, *a: None if name == "mujoco" else real(name, *a)
+    )
+    result = ReproduceResult(tmp_path)
+    _validation_step(rep, tmp_path, VEH, FULL, result)
+    assert result.key_numbers["validation"] == {"skipped": "mujoco not installed"}
+    page = tmp_path / "report.html"
+    page.write_text(rep.to_html(), encoding="utf-8")
+    text = page.read_text(encoding="utf-8")
+    assert "Skipped in quick mode" in text
+    assert 'pip install "mecanum[mujoco]"' in text or "mecanum[mujoco]" in text
+    for width in (1400, 700):
+        res = _render(page, tmp_path, width)
+        assert res["images"] == 2 and res["broken"] == []
+        assert res["wide"] == [], f"wider than the {width} px page: {res['wide'][:10]}"
+        assert {"slip-onset", "slip-lateral"} <= set(res["tables"])
+        for _file, caption in res["captions"]:
+            assert len(caption.split()) >= 12, caption
