@@ -19,7 +19,8 @@ def register(app: typer.Typer) -> None:
             bool,
             typer.Option(
                 help="Quick look: 3 roller angles on concrete, a 10 s tracking run, only the "
-                "paper's figures (about a third of the full run's time, warm)."
+                "paper's figures, no wheel-slip or MuJoCo section (under a third of the full "
+                "run's time, warm)."
             ),
         ] = False,
         workers: Annotated[
@@ -35,8 +36,11 @@ def register(app: typer.Typer) -> None:
         (adhesion from the shipped data), Tables 5-6 (rolling coefficients from synthetic
         coast-down data), Figs. 5-7 (roller-angle study, exact and printed models), Figs.
         9-12 (fuzzy sets, control surface), Fig. 13 (sinusoid tracking, fuzzy vs PID) and the
-        errata of the printed equations. Writes every figure (PNG), every table (CSV) and one
-        self-contained OUT/report.html that opens from disk with no network."""
+        errata of the printed equations; then where wheel slip matters (model slip against
+        exact) and, with the mujoco extra installed, a reduced validation against a
+        roller-level MuJoCo model (a line says when either is skipped). Writes every figure
+        (PNG), every table (CSV) and one self-contained OUT/report.html that opens from disk
+        with no network."""
         from rich.console import Console
         from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -45,7 +49,7 @@ def register(app: typer.Typer) -> None:
         check_parallel(workers, scheduler)  # before any work (and without the Dask extra)
         out = output_dir(out)
         console = Console(stderr=True)
-        steps = 8
+        steps = 10
         with Progress(
             TextColumn("[bold]{task.description}"),
             BarColumn(),

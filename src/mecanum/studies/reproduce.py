@@ -173,6 +173,11 @@ class Setting:
     slip_section: bool = True
     #: the MuJoCo validation section, when the extra is installed (full only)
     validation: bool = True
+    #: how the tracking runs are integrated (:func:`mecanum.tracking.track`): "compiled"
+    #: (one numba loop; fastest warm) or "simulate" (the controller as a callable drive of
+    #: simulate(), on the kernels the rest of the run compiles anyway: no closed loop to
+    #: compile, the same result; quick mode, to cut its cold start)
+    tracking_engine: str = "compiled"
 
     def describe(self) -> str:
         """One sentence for the report: what this setting ran."""
@@ -200,9 +205,19 @@ class Setting:
             if self.identify_surfaces
             else ""
         )
+        engine = (
+            "; tracking through simulate() (no compiled closed loop)"
+            if self.tracking_engine == "simulate"
+            else ""
+        )
+        beyond = (
+            "; the wheel-slip section and, with the mujoco extra, the MuJoCo validation"
+            if self.slip_section and self.validation
+            else "; no wheel-slip or MuJoCo section"
+        )
         return (
             f"roller angles {', '.join(f'{a:g}' for a in self.angles_deg)} deg on {surf}; "
-            f"Fig. 13 case tracked for {track}{extra}{check}{trials}{figs}."
+            f"Fig. 13 case tracked for {track}{extra}{check}{trials}{engine}{beyond}{figs}."
         )
 
 
@@ -219,7 +234,9 @@ FULL = Setting(
 )
 #: The quick look (our choice: three angles around the paper's two on concrete, a 10 s
 #: Fig. 13 run recorded every 10 ms, no extra paths, no reference check, synthetic trials
-#: on two floors, only the paper's figures): at most a third of FULL (bench_reproduce.py).
+#: on two floors, only the paper's figures, no wheel-slip or MuJoCo section, tracking
+#: through simulate() so that no compiled closed loop is built): at most a third of FULL
+#: warm; cold, both compile the same kernels (bench_reproduce.py).
 QUICK = Setting(
     "quick",
     QUICK_ANGLES_DEG,
@@ -233,6 +250,7 @@ QUICK = Setting(
     identify_surfaces=("concrete", "wood"),
     slip_section=False,
     validation=False,
+    tracking_engine="simulate",
 )
 
 
@@ -496,8 +514,8 @@ def reproduce(
             if setting.tracking_record_every:
                 update["record_every"] = setting.tracking_record_every
             sc = sc.model_copy(update=update)
-            fuzzy = run_tracking(sc, controller="fuzzy")
-            pid = run_tracking(sc, controller="pid")
+            fuzzy = run_tracking(sc, controller="fuzzy", engine=setting.tracking_engine)
+            pid = run_tracking(sc, controller="pid", engine=setting.tracking_engine)
             tdir = stage / "tracking"
             if setting.all_figures:
                 write_tracking_outputs(fuzzy, tdir, others=[pid])
