@@ -1360,12 +1360,13 @@ def where_slip_matters(
 #: ``mecanum validate mujoco`` runs the full set): the four straight manoeuvres at 45 deg
 #: (forward, lateral, rotation fitted; the diagonal held out), the stiff contact only,
 #: 15 spheres per roller instead of 31 (2-3 % slower than the converged roller, see
-#: docs/validation.md), runs of two of the exact model's time constants, clipped to 4..6 s.
+#: docs/validation.md), runs of 2.5 of the exact model's time constants, clipped to 5..8 s
+#: (4..6 s left three of the four runs 1-2 % from settled; 5..8 s: within 1.2 %).
 REPORT_VALIDATION = {
     "angles_deg": (45.0,),
     "contacts": ("stiff",),
     "spheres_per_roller": 15,
-    "run_length": {"factor": 2.0, "lo": 4.0, "hi": 6.0},
+    "run_length": {"factor": 2.5, "lo": 5.0, "hi": 8.0},
     "curved": False,
 }
 
@@ -1431,6 +1432,7 @@ def validation_section(sec: Section, folder: Path, vehicle: Vehicle) -> dict[str
             "exact": f"{ex:.3f} {unit}",
             "MuJoCo": f"{mj:.3f} {unit}",
             "MuJoCo / exact [-]": mj / ex if ex > 0 else float("nan"),
+            "MuJoCo left to settle [%]": 100.0 * float(e["mujoco"]["settling_residual"]),
         }
         for name, err in e["rel_error_calibrated"].items():
             row[f"{names.get(name, name)} error [%]"] = (
@@ -1449,7 +1451,9 @@ def validation_section(sec: Section, folder: Path, vehicle: Vehicle) -> dict[str
         f"{cfg['spheres_per_roller']} spheres, stiff contact; docs/validation.md). This is "
         "a reduced set for the report: the four straight manoeuvres at 45 deg on concrete "
         "under 0.1 N m, each run from the exact model's steady twist; the calibration fits "
-        "forward, lateral and rotation and predicts the diagonal. The full set (three roller "
+        "forward, lateral and rotation and predicts the diagonal. 'Left to settle' is the "
+        "settling test's estimate of how far the MuJoCo run's final window still is from its "
+        "limit (settled: at most 1 %). The full set (three roller "
         "angles, the curved run with mixed angles, two contact settings, finer rollers) is "
         "mecanum validate mujoco --out DIR."
     )
