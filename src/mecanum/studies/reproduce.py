@@ -1303,11 +1303,12 @@ def where_slip_matters(
     )
     sec.figure(
         folder / "acceleration_vs_torque.png",
-        f"Mean forward acceleration over the first {window:g} s [m/s^2, log scale] against "
-        "the torque per wheel [N m], colour = floor, line style = model: the exact "
-        "(no-slip) model grows linearly, slip saturates once its wheels spin; thin dashed "
-        "lines: each floor's bound theta_x g; triangles: the first torque of the sweep at "
-        "which the exact run reports adhesion use > 1 (invalid from there).",
+        f"Mean forward acceleration over the first {window:g} s [m/s^2] against the torque "
+        "per wheel [N m] from rest at 45 deg, colour = floor, line style = model, the whole "
+        "range (left) and a zoom on the bounds (right): the exact (no-slip) model grows "
+        "linearly, slip saturates once its wheels spin; thin dashed lines: each floor's "
+        "bound theta_x g; triangles: the first torque of the sweep at which the exact run "
+        "reports adhesion use > 1 (invalid from there).",
     )
     if (folder / "lateral_efficiency.png").exists():
         sec.figure(
