@@ -163,8 +163,6 @@ def test_report_sections_fit_the_page_and_say_what_was_skipped(tmp_path, monkeyp
     headless Chromium: no element wider than the page, captions that are sentences."""
     import importlib.util
 
-    from test_reproduce import _render
-
     from mecanum.report import Report
     from mecanum.studies.reproduce import (
         FULL,
@@ -173,6 +171,7 @@ def test_report_sections_fit_the_page_and_say_what_was_skipped(tmp_path, monkeyp
         _validation_step,
         where_slip_matters,
     )
+    from test_reproduce import _render
 
     rep = Report("Where wheel slip matters (test)")
     floors = [surface_preset("marble"), surface_preset("concrete")]
