@@ -89,13 +89,18 @@ def run_track(
     check_track_size(scenario_path)
     sc = load_tracking_scenario(scenario_path)
     system = None
-    if controller_file is not None:
+    if controller_file is not None and Path(controller_file).suffix.lower() == ".toml":
+        sc = sc.with_controller_file(controller_file)  # [controller] keys (mecanum tune)
+    elif controller_file is not None:
         from ..control import load_controller_file
 
         system = load_controller_file(controller_file)  # bad files: file:line:col, exit 2
     kind = controller or sc.controller.kind
+    from ..tracking import TrackingWarning
+
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore", RuntimeWarning)
+        warnings.simplefilter("ignore", TrackingWarning)  # printed below, one line each
         main = run_tracking(sc, kind, engine=engine, fuzzy_system=system)
         others = []
         if compare:
@@ -129,10 +134,31 @@ def _print(main, others, out: Path, name: str) -> None:
         vals = [r.metrics.get(k) for r in res]
         table.add_row(k, *("-" if v is None else f"{v:.4g}" for v in vals))
     Console().print(table)
+    for r in res:
+        state = "valid" if r.valid else f"INVALID ({r.metrics.get('invalid_reason')})"
+        sat = ", ".join(
+            f"{k} clipped {v['count']} of {r.metrics['control_updates']} updates "
+            f"({v['fraction']:.0%})"
+            for k, v in r.metrics.get("input_saturation", {}).items()
+        )
+        Console().print(
+            f"{r.controller.kind}: {state}; wheels at a torque limit "
+            f"{r.metrics['saturated_fraction']:.0%} of the time" + (f"; {sat}" if sat else ""),
+            highlight=False,
+        )
+    _warn(res)
     Console().print(
-        f"wrote {out}/trajectory.csv, metrics.json, comparison.csv, path.png, errors.png, "
+        f"wrote {out}/trajectory.csv, metrics.json, summary.json, comparison.csv, path.png, "
+        "errors.png, "
         "memberships.png, control_surface.png"
     )
+
+
+def _warn(results) -> None:
+    """One stderr line per stall or saturation warning of the runs."""
+    for r in results:
+        for w in r.warnings:
+            typer.echo(f"warning: {r.controller.kind}: {w}", err=True)
 
 
 def register(app: typer.Typer) -> None:
@@ -169,10 +195,11 @@ def register(app: typer.Typer) -> None:
             Path | None,
             typer.Option(
                 "--controller-file",
-                metavar="FILE.fis",
-                help="MATLAB .fis rule base for the fuzzy controller (inputs e [m], "
-                "de/dt [m/s]; outputs the torque increments of wheels 1-4 [N m]); "
-                "evaluated as MATLAB's evalfis does (101 output samples).",
+                metavar="FILE.fis|FILE.toml",
+                help="A controller TOML file (a [controller] table, e.g. written by "
+                "mecanum tune; its keys replace the scenario's) or a MATLAB .fis rule base "
+                "for the fuzzy controller (inputs e [m], de/dt [m/s]; outputs the torque "
+                "increments of wheels 1-4 [N m]), evaluated as MATLAB's evalfis does.",
             ),
         ] = None,
     ) -> None:

@@ -50,6 +50,7 @@ class TrackingDrive:
             self.path.closed,
             self.window,
             self.cstate,
+            float(t),
             s,
             m,
             self.xin,

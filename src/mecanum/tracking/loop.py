@@ -14,6 +14,9 @@ from ..control.pid import pid_law
 from ..dynamics import kernel as K
 from .spec import (
     CP_BASE,
+    CP_DIST,
+    CP_DIST_T0,
+    CP_DIST_T1,
     CP_GDE,
     CP_GE,
     CP_GU,
@@ -39,10 +42,13 @@ def _wrap(a):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def control_step(kind, fa, fws, counts, cp, table, closed, window, cstate, s, m, xin, fout, proj):
-    """One control update from state ``s`` (X, Y, psi, vx, vy, omega): wheel torques ``m``
-    [N m] (in place). ``cstate`` = (projection index, PID integral) is updated. kind 0 =
-    fuzzy (``fa`` a FuzzyArrays), 1 = PID. Returns (e [m], de/dt [m/s])."""
+def control_step(
+    kind, fa, fws, counts, cp, table, closed, window, cstate, t, s, m, xin, fout, proj
+):
+    """One control update at time ``t`` [s] from state ``s`` (X, Y, psi, vx, vy, omega):
+    wheel torques ``m`` [N m] (in place), the disturbance torques of ``cp`` added after the
+    limits while it is active. ``cstate`` = (projection index, PID integral) is updated.
+    kind 0 = fuzzy (``fa`` a FuzzyArrays), 1 = PID. Returns (e [m], de/dt [m/s])."""
     idx = np.int64(cstate[0])
     idx = tr.project(table, closed, s[0], s[1], idx, window, proj)
     cstate[0] = idx
@@ -93,6 +99,9 @@ def control_step(kind, fa, fws, counts, cp, table, closed, window, cstate, s, m,
         elif v > cp[CP_TMAX]:
             v = cp[CP_TMAX]
         m[i] = v
+    if cp[CP_DIST_T0] <= t < cp[CP_DIST_T1]:
+        for i in range(4):
+            m[i] += cp[CP_DIST + i]
     return e, de
 
 
@@ -135,7 +144,21 @@ def run_compiled(
     step = 0
     while step < n_steps:
         control_step(
-            kind, fa, fws, counts, cp, table, closed, window, cstate, s, m, xin, fout, proj
+            kind,
+            fa,
+            fws,
+            counts,
+            cp,
+            table,
+            closed,
+            window,
+            cstate,
+            step * dt,
+            s,
+            m,
+            xin,
+            fout,
+            proj,
         )
         for i in range(4):
             knot_m[0, 0, i] = m[i]

@@ -17,7 +17,7 @@ def write_tracking_outputs(
     """Write a tracking run into ``out_dir`` (staged: nothing is left on failure):
     trajectory.csv, metrics.json (metrics, comparison with ``others``, scenario, software),
     comparison.csv, and the plots path.png ("Fig. 13"), errors.png, memberships.png
-    (Figs. 9-11), control_surface.png (Fig. 12)."""
+    (Figs. 9-11), control_surface.png (Fig. 12), summary.json (:func:`tracking_summary`)."""
     from .. import __version__
     from ..io import atomic_write_json, atomic_write_text, staged_output_dir
     from ..plots import save
@@ -45,6 +45,7 @@ def write_tracking_outputs(
         df = result.to_dataframe()
         atomic_write_text(stage / "trajectory.csv", df.to_csv(index=False, float_format="%.10g"))
         atomic_write_json(stage / "metrics.json", metrics)
+        atomic_write_json(stage / "summary.json", tracking_summary(allres))
         atomic_write_text(
             stage / "comparison.csv",
             comparison_table(allres).to_csv(index=False, float_format="%.6g"),
@@ -61,3 +62,27 @@ def write_tracking_outputs(
             save(P.plot_controller_memberships(system), stage / "memberships.png")
         save(P.plot_controller_surfaces(system), stage / "control_surface.png")
     return Path(out_dir)
+
+
+SUMMARY_KEYS = (
+    "valid",
+    "stalled",
+    "invalid_reason",
+    "rms_cross_track_m",
+    "rms_cross_track_after_settle_m",
+    "max_cross_track_after_settle_m",
+    "distance_along_path_m",
+    "expected_progress_m",
+    "saturated_fraction",
+    "saturated_samples",
+    "control_updates",
+    "input_saturation",
+    "warnings",
+)
+
+
+def tracking_summary(results: Sequence[TrackingResult]) -> dict:
+    """Per controller: validity (a stalled run is invalid, its errors NaN -> null), the
+    headline errors, the path covered against the progress expected, and the saturation
+    counts and fractions (the content of ``summary.json``)."""
+    return {r.controller.kind: {k: r.metrics.get(k) for k in SUMMARY_KEYS} for r in results}

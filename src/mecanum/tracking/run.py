@@ -5,6 +5,7 @@
 from __future__ import annotations
 
 import time
+import warnings
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
@@ -21,7 +22,14 @@ from ..surface import Surface
 from ..vehicle import Vehicle
 from .drive import TrackingDrive
 from .loop import run_compiled
-from .metrics import TrackingResult, _errors_along, tracking_metrics
+from .metrics import (
+    SATURATION_WARN_FRACTION,
+    TrackingResult,
+    TrackingWarning,
+    _errors_along,
+    input_saturation,
+    tracking_metrics,
+)
 from .schema import TrackingScenario, load_tracking_scenario
 from .spec import CONTROLLERS, ENGINES, TrackingController
 
@@ -101,6 +109,18 @@ def track(
         else {}
     )
     metrics["fuzzy_inputs_clipped"] = clip
+    n_updates = int(np.ceil(traj.t[-1] / period - 1e-9))
+    metrics["control_updates"] = n_updates
+    metrics["input_saturation"] = input_saturation(clip, n_updates)
+    for name, sat in metrics["input_saturation"].items():
+        if sat["fraction"] > SATURATION_WARN_FRACTION:
+            metrics["warnings"].append(
+                f"fuzzy input {name!r} outside its universe in {sat['count']} of {n_updates} "
+                f"control updates ({sat['fraction']:.0%}): widen the universe or derive it "
+                "from the vehicle"
+            )
+    for w in metrics["warnings"]:
+        warnings.warn(f"{controller.kind}: {w}", TrackingWarning, stacklevel=2)
     return TrackingResult(
         trajectory=traj,
         path=path,

@@ -9,19 +9,15 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import ConfigDict, Field, field_validator, model_validator
+from pydantic import ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from ..config import Scenario, _Table, load_scenario
+from ..config import Scenario, _Table, load_scenario, parse_scenario
 from ..control import trajectories as tr
-from ..control.paper_controller import (
-    DEFAULT_D_ERROR_UNIVERSE_M_S,
-    DEFAULT_ERROR_UNIVERSE_M,
-    DEFAULT_OUTPUT_UNIVERSE_NM,
-    PaperControllerDesign,
-)
+from ..control.derived import DerivedController, derive_controller
+from ..control.paper_controller import PaperControllerDesign
 from ..control.pid import PIDGains
 from ..errors import UserInputError
-from .spec import CONTROLLERS, TrackingController
+from .spec import CONTROLLERS, TorqueDisturbance, TrackingController
 
 
 def reference_keys(kind: str) -> set[str]:
@@ -148,24 +144,28 @@ TermSpec = list[str | float]
 
 class ControllerTable(_Table):
     """[controller]: the tracking law (see :class:`TrackingController` and
-    :class:`mecanum.control.paper_controller.PaperControllerDesign`)."""
+    :class:`mecanum.control.paper_controller.PaperControllerDesign`). The keys left out
+    among base_torque_Nm, torque_limits_Nm, the three universes, the heading gains and the
+    PID gains are derived from the vehicle, the floor and the path
+    (:func:`mecanum.control.derived.derive_controller`; for the paper's vehicle on concrete
+    they are the paper's 0.1 N m base torque and our earlier numbers)."""
 
     kind: str = "fuzzy"
     control_period_s: Annotated[float, Field(gt=0, le=1.0, allow_inf_nan=False)] = 0.01
-    base_torque_Nm: float | list[Fin] = 0.1
-    torque_limits_Nm: Pair = [-0.25, 0.25]
+    base_torque_Nm: float | list[Fin] | None = None
+    torque_limits_Nm: Pair | None = None
     pattern: Literal["crab", "yaw"] | list[Fin] = "crab"
     heading: Literal["tangent", "fixed", "off"] = "tangent"
     heading_fixed_deg: Fin = 0.0
-    k_heading_Nm_per_rad: Annotated[float, Field(ge=0, allow_inf_nan=False)] = 0.75
-    k_yaw_rate_Nm_s_per_rad: Annotated[float, Field(ge=0, allow_inf_nan=False)] = 0.2
+    k_heading_Nm_per_rad: Annotated[float, Field(ge=0, allow_inf_nan=False)] | None = None
+    k_yaw_rate_Nm_s_per_rad: Annotated[float, Field(ge=0, allow_inf_nan=False)] | None = None
     window_m: Pos = tr.DEFAULT_WINDOW_M
     error_scale: Fin = 1.0
     d_error_scale: Fin = 1.0
     output_scale: Fin = 1.0
-    error_universe_m: Pair = list(DEFAULT_ERROR_UNIVERSE_M)
-    d_error_universe_m_s: Pair = list(DEFAULT_D_ERROR_UNIVERSE_M_S)
-    output_universe_Nm: Pair = list(DEFAULT_OUTPUT_UNIVERSE_NM)
+    error_universe_m: Pair | None = None
+    d_error_universe_m_s: Pair | None = None
+    output_universe_Nm: Pair | None = None
     error_terms: dict[str, TermSpec] | None = None
     d_error_terms: dict[str, TermSpec] | None = None
     output_terms: dict[str, TermSpec] | None = None
@@ -190,6 +190,8 @@ class ControllerTable(_Table):
     @field_validator("base_torque_Nm")
     @classmethod
     def _base(cls, v: Any) -> Any:
+        if v is None:
+            return v
         vals = v if isinstance(v, list) else [v]
         if len(vals) not in (1, 4) or not all(math.isfinite(x) for x in vals):
             raise ValueError("one finite number or four (wheels 1..4)")
@@ -203,6 +205,30 @@ class ControllerTable(_Table):
         return v
 
 
+class DisturbanceTable(_Table):
+    """[disturbance]: torques added to the wheels (after the controller's limits) from
+    start_s to end_s (see :class:`mecanum.tracking.spec.TorqueDisturbance`)."""
+
+    wheel_torques_Nm: list[Fin] = [0.0, 0.0, 0.0, 0.0]
+    start_s: Annotated[float, Field(ge=0, allow_inf_nan=False)] = 0.0
+    end_s: Annotated[float, Field(gt=0)] = math.inf
+
+    @field_validator("wheel_torques_Nm")
+    @classmethod
+    def _four(cls, v: Any) -> Any:
+        if len(v) != 4:
+            raise ValueError("four numbers (wheels 1..4) [N m]")
+        return v
+
+    def build(self) -> TorqueDisturbance:
+        """The :class:`TorqueDisturbance`."""
+        return TorqueDisturbance(
+            tuple(float(x) for x in self.wheel_torques_Nm),  # type: ignore[arg-type]
+            self.start_s,
+            self.end_s,
+        )
+
+
 class TrackingScenario(Scenario):
     """A tracking scenario: the simulation scenario plus ``[reference]`` and
     ``[controller]``. The wheel torques come from the controller (base torque plus
@@ -211,6 +237,7 @@ class TrackingScenario(Scenario):
     duration_s: Annotated[float, Field(gt=0, allow_inf_nan=False)] = 20.0
     reference: ReferenceTable = ReferenceTable()
     controller: ControllerTable = ControllerTable()
+    disturbance: DisturbanceTable | None = None
     initial_at_path_start: bool = True
 
     @model_validator(mode="after")
@@ -228,17 +255,41 @@ class TrackingScenario(Scenario):
         ``points_m``); the others keep the builder's defaults."""
         return reference_from_table(self.reference, self.base_dir)
 
+    def derived_controller(self) -> DerivedController:
+        """The settings derived from the scenario's vehicle, floor and path (used for the
+        ``[controller]`` keys left out)."""
+        return derive_controller(
+            self.build_vehicle(),
+            self.build_surface(),
+            self.build_reference(),
+            defuzz=self.controller.defuzz,
+        )
+
     def build_controller(self, kind: str | None = None) -> TrackingController:
         """The :class:`TrackingController` (its fuzzy system is built and validated here:
-        unknown terms or bad rules raise UserInputError)."""
+        unknown terms or bad rules raise UserInputError). Keys left out of ``[controller]``
+        come from :meth:`derived_controller`."""
         c = self.controller
-        base = c.base_torque_Nm if isinstance(c.base_torque_Nm, list) else [c.base_torque_Nm] * 4
-        pid_kw = c.pid.model_dump(exclude_none=True)
-        pid_kw.setdefault("u_max", float(max(abs(v) for v in c.output_universe_Nm)))
+        d = self.derived_controller()
+
+        def pick(value: Any, derived: Any) -> tuple[float, ...]:
+            return tuple(float(v) for v in (derived if value is None else value))
+
+        if c.base_torque_Nm is None:
+            base = d.base_torques_Nm
+        elif isinstance(c.base_torque_Nm, list):
+            base = tuple(float(v) for v in c.base_torque_Nm)
+        else:
+            base = (float(c.base_torque_Nm),) * 4
+        out_u = pick(c.output_universe_Nm, d.output_universe_Nm)
+        pid_kw = dict(vars(d.pid))
+        if c.output_universe_Nm is not None:  # a given universe is also the PID's limit
+            pid_kw["u_max"] = float(max(abs(v) for v in out_u))
+        pid_kw.update(c.pid.model_dump(exclude_none=True))
         design = PaperControllerDesign(
-            error_universe_m=tuple(c.error_universe_m),
-            d_error_universe_m_s=tuple(c.d_error_universe_m_s),
-            output_universe_Nm=tuple(c.output_universe_Nm),
+            error_universe_m=pick(c.error_universe_m, d.error_universe_m),
+            d_error_universe_m_s=pick(c.d_error_universe_m_s, d.d_error_universe_m_s),
+            output_universe_Nm=out_u,
             error_terms=c.error_terms,
             d_error_terms=c.d_error_terms,
             output_terms=c.output_terms,
@@ -246,24 +297,47 @@ class TrackingScenario(Scenario):
             pattern=c.pattern,
             defuzz=c.defuzz,
         )
+        lim = pick(c.torque_limits_Nm, d.torque_limits_Nm)
         ctrl = TrackingController(
             kind=kind or c.kind,
             design=design,
             pid=PIDGains(**pid_kw),
-            base_torques_Nm=tuple(float(v) for v in base),
-            torque_limits_Nm=(float(c.torque_limits_Nm[0]), float(c.torque_limits_Nm[1])),
+            base_torques_Nm=base,  # type: ignore[arg-type]
+            torque_limits_Nm=(lim[0], lim[1]),
             control_period_s=c.control_period_s,
             heading=c.heading,
             heading_fixed_rad=math.radians(c.heading_fixed_deg),
-            k_heading_Nm_per_rad=c.k_heading_Nm_per_rad,
-            k_yaw_rate_Nm_s_per_rad=c.k_yaw_rate_Nm_s_per_rad,
+            k_heading_Nm_per_rad=(
+                d.k_heading_Nm_per_rad if c.k_heading_Nm_per_rad is None else c.k_heading_Nm_per_rad
+            ),
+            k_yaw_rate_Nm_s_per_rad=(
+                d.k_yaw_rate_Nm_s_per_rad
+                if c.k_yaw_rate_Nm_s_per_rad is None
+                else c.k_yaw_rate_Nm_s_per_rad
+            ),
             window_m=c.window_m,
             error_scale=c.error_scale,
             d_error_scale=c.d_error_scale,
             output_scale=c.output_scale,
+            disturbance=self.disturbance.build() if self.disturbance is not None else None,
         )
         design.system()  # validate terms and rules now
         return ctrl
+
+    def with_controller_file(self, path: str | Path) -> TrackingScenario:
+        """The scenario with the ``[controller]`` keys of a controller TOML file (e.g. one
+        written by ``mecanum tune``) replacing its own (:func:`read_controller_toml`); the
+        keys the file leaves out stay the scenario's."""
+        table = read_controller_toml(path)
+        data = self.model_dump(exclude_unset=True, mode="python")
+        ctrl = dict(data.get("controller", {}))
+        pid = {**ctrl.get("pid", {}), **table.pop("pid", {})}
+        ctrl.update(table)
+        if pid:
+            ctrl["pid"] = pid
+        data["controller"] = ctrl
+        base = data.pop("base_dir", self.base_dir)
+        return parse_scenario(data, TrackingScenario, where=Path(path).name, base_dir=base)
 
     def tracking_initial_state(self, path: tr.ReferencePath) -> np.ndarray:
         """Initial state: the path's start pose (heading along its tangent) plus the
@@ -274,6 +348,39 @@ class TrackingScenario(Scenario):
             return s
         x0, y0, p0 = path.start_pose()
         return s + np.array([x0, y0, p0, 0.0, 0.0, 0.0])
+
+
+#: Top-level tables a controller TOML file may have besides [controller] (informative).
+CONTROLLER_FILE_INFO_TABLES = ("tuning",)
+
+
+def read_controller_toml(path: str | Path) -> dict[str, Any]:
+    """The ``[controller]`` table of a controller TOML file, validated against
+    :class:`ControllerTable` (the same keys as a scenario's ``[controller]``); a
+    ``[tuning]`` table (what produced the file) is allowed and ignored."""
+    import tomllib
+
+    from ..config import validation_to_user_error
+    from ..io import read_text_input
+
+    path = Path(path)
+    text = read_text_input(path, "--controller-file")
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise UserInputError("--controller-file", path.name, f"valid TOML ({e})") from None
+    extra = sorted(set(data) - {"controller", *CONTROLLER_FILE_INFO_TABLES})
+    if "controller" not in data or extra:
+        raise UserInputError(
+            f"{path.name}: table",
+            extra[0] if extra else "(none)",
+            "a [controller] table (and optionally [tuning])",
+        )
+    try:
+        ControllerTable.model_validate(data["controller"])
+    except ValidationError as err:
+        raise validation_to_user_error(err, path.name, ControllerTable) from None
+    return dict(data["controller"])
 
 
 def load_tracking_scenario(path: str | Path) -> TrackingScenario:

@@ -78,7 +78,33 @@ CP_PERIOD = 19
 CP_GE = 20  # fuzzy input scale of e [-]
 CP_GDE = 21  # fuzzy input scale of de [-]
 CP_GU = 22  # fuzzy output scale [-]
-N_CP = 23
+CP_DIST = 23  # 4 disturbance torques added to the wheels [N m]
+CP_DIST_T0 = 27  # disturbance active from [s]
+CP_DIST_T1 = 28  # ... until [s]
+N_CP = 29
+
+
+@dataclass(frozen=True)
+class TorqueDisturbance:
+    """A torque disturbance: ``wheel_torques_Nm`` (wheels 1..4) added to the wheel torques
+    after the controller's limits (an external load the controller must reject) from
+    ``start_s`` until ``end_s`` [s]. E.g. (-d, +d, +d, -d) pushes the vehicle sideways to the
+    left with the force 4 d tan(delta) / R (docs/design.md 2)."""
+
+    wheel_torques_Nm: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    start_s: float = 0.0
+    end_s: float = math.inf
+
+    def __post_init__(self) -> None:
+        m = np.asarray(self.wheel_torques_Nm, dtype=float)
+        if m.shape != (4,) or not np.all(np.isfinite(m)):
+            raise UserInputError(
+                "disturbance.wheel_torques_Nm", list(np.ravel(m)), "four finite numbers [N m]"
+            )
+        if not (math.isfinite(self.start_s) and self.end_s > self.start_s):
+            raise UserInputError(
+                "disturbance.end_s", self.end_s, f"a time > start_s = {self.start_s} [s]"
+            )
 
 
 @dataclass(frozen=True)
@@ -105,6 +131,8 @@ class TrackingController:
         system: a fuzzy system that replaces the one ``design`` builds (e.g. read from a
             MATLAB ``.fis`` file by :func:`mecanum.control.load_controller_file`): inputs
             (e [m], de/dt [m/s]), outputs the four wheel-torque increments [N m].
+        disturbance: a :class:`TorqueDisturbance` acting on the loop (a test condition,
+            not part of the law; None = none).
     """
 
     kind: str = "fuzzy"
@@ -122,6 +150,7 @@ class TrackingController:
     d_error_scale: float = 1.0
     output_scale: float = 1.0
     system: FuzzySystem | None = None
+    disturbance: TorqueDisturbance | None = None
 
     def __post_init__(self) -> None:
         if self.kind not in CONTROLLERS:
@@ -170,4 +199,8 @@ class TrackingController:
         cp[CP_GE] = self.error_scale
         cp[CP_GDE] = self.d_error_scale
         cp[CP_GU] = self.output_scale
+        d = self.disturbance
+        if d is not None:
+            cp[CP_DIST : CP_DIST + 4] = d.wheel_torques_Nm
+            cp[CP_DIST_T0], cp[CP_DIST_T1] = d.start_s, min(d.end_s, 1e300)
         return cp
