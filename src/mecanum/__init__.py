@@ -47,6 +47,9 @@ _LAZY = {
     "run_tracking": "tracking",
     "load_tracking_scenario": "tracking",
     "tune_pid": "tracking",
+    "tune": "tracking",
+    "TuneResult": "tracking",
+    "derive_controller": "control.derived",
     # identification (``mecanum.identify`` is the package; its functions live there)
     "identify_log": "identify",
     # interchange

@@ -23,6 +23,7 @@ COMMANDS = (
     "identify",
     "identify_log",
     "track",
+    "tune",
     "study",
     "reproduce",
     "size",

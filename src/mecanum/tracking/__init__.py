@@ -38,6 +38,7 @@ from .metrics import (
     tracking_metrics,
 )
 from .output import write_tracking_outputs
+from .robust_tuning import TuneResult, controller_toml, tune
 from .run import CompiledRun, run_tracking, track
 from .schema import (
     ControllerTable,
@@ -80,9 +81,11 @@ __all__ = [
     "TrackingResult",
     "TrackingScenario",
     "TrackingWarning",
+    "TuneResult",
     "YAW_PATTERN",
     "comparison_table",
     "control_step",
+    "controller_toml",
     "expected_progress_m",
     "itertools_product",
     "linear_gains",
@@ -93,6 +96,7 @@ __all__ = [
     "stall_check",
     "track",
     "tracking_metrics",
+    "tune",
     "tune_pid",
     "write_tracking_outputs",
 ]
