@@ -6,7 +6,10 @@ Measures, in the same run and after warm-up (compilation excluded):
   function), fuzzy and PID;
 * the same loop through ``mecanum.simulate.simulate()`` with the controller as a callable
   drive (the baseline: one Python call and one kernel call per control period);
-* the whole ``track()`` (compiled loop + derived signals + metrics).
+* the whole ``track()`` (compiled loop + derived signals + metrics);
+* ``mecanum.tune`` (CMA-ES, 4 plants x 3 cases per evaluation) with a 40-evaluation budget per
+  controller: time per evaluation beside the bare compiled loops it runs (baseline), and
+  the extrapolation to the CLI's default budget of 300 (goal: <= 2 minutes on 2 cores).
 
 Target: <= 50 ms wall for the compiled 20 s run. Prints a table and merges
 ``{"tracking": {...}}`` into ``bench/results.json``.
@@ -63,6 +66,22 @@ def main() -> dict:
         timings[f"simulate_callable_{kind}_ms"] = 1e3 * min(t)
         t = _time(lambda c=ctrl: track(veh, surf, path, c, duration, dt), 5)
         timings[f"track_total_{kind}_ms"] = 1e3 * min(t)
+    from mecanum.tracking import load_tracking_scenario, tune
+
+    sc = load_tracking_scenario(
+        Path(__file__).resolve().parents[1] / "examples/track_sinusoid.toml"
+    )
+    for kind in ("fuzzy", "pid"):
+        tune(sc, kind, budget=2, n_plants=1)  # warm-up
+        r = tune(sc, kind, budget=40, seed=0)
+        per = r.wall_time_s / r.evaluations
+        timings[f"tune_{kind}_per_evaluation_ms"] = 1e3 * per
+        timings[f"tune_{kind}_300_evaluations_s_extrapolated"] = 300 * per
+    # baseline: the bare compiled loops of one evaluation, 4 plants x (20 + 10 + 12) s of
+    # simulated time, scaled from the 20 s loop timed above
+    timings["baseline_bare_loops_per_evaluation_ms"] = (
+        4 * 42 / 20 * timings["compiled_loop_fuzzy_ms"]
+    )
     res["timings"] = timings
     res["speedup_compiled_vs_simulate_callable_fuzzy"] = (
         timings["simulate_callable_fuzzy_ms"] / timings["compiled_loop_fuzzy_ms"]

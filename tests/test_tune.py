@@ -181,3 +181,24 @@ def test_keys_left_out_of_a_controller_file_stay_the_scenario_s(tmp_path):
     base = load_tracking_scenario(SINE).build_controller()
     assert ctrl.design.error_universe_m == base.design.error_universe_m
     assert replace(ctrl.pid, kp=base.pid.kp) == base.pid
+
+
+def test_shipped_tuned_controllers_beat_the_paper_controller_everywhere():
+    """The report's comparison (mecanum.studies.tuning_study) with the shipped files: both
+    tuned controllers are better than the paper's fuzzy controller in every case, and the
+    files say how they were made."""
+    import tomllib
+
+    from mecanum.studies.reproduce import data_file
+    from mecanum.studies.tuning_study import SHIPPED, tuning_comparison
+
+    for name in SHIPPED.values():
+        info = tomllib.loads(data_file(name).read_text())["tuning"]
+        assert info["seed"] == 0 and info["evaluations"] == 300
+    comp = tuning_comparison()
+    t = comp.table.set_index(["case", "controller"])
+    assert len(t) == 9 and t["valid"].all()
+    for case in ("sinusoid", "offset", "disturbance"):
+        paper = t.loc[(case, "paper fuzzy"), "rms_mm"]
+        assert t.loc[(case, "tuned fuzzy"), "rms_mm"] < paper
+        assert t.loc[(case, "tuned PID"), "rms_mm"] < paper

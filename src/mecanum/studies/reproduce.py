@@ -571,6 +571,13 @@ def reproduce(
                 "Full tables (CSV) beside this report:",
             )
 
+        # ---- tuned controllers (our addition; shipped tuned files, see tuning_study) -------
+        with timed("Tuned controllers"):
+            from .tuning_study import section as tuning_section
+
+            comp = tuning_section(rep, stage / "tuning", quick=quick)
+            result.key_numbers["tuning"] = comp.table.to_dict(orient="records")
+
         # ---- errata ------------------------------------------------------------------------
         with timed("Errata: printed vs exact model"):
             if setting.all_figures:
