@@ -195,3 +195,19 @@ def test_cli_reports_a_stall_in_the_line_and_summary(tmp_path, capsys):
     assert s2["fuzzy"]["valid"] is True and s2["fuzzy"]["distance_along_path_m"] > 0.5
     assert set(s2["fuzzy"]["input_saturation"]) == {"error", "d_error"}
     assert np.isfinite(s2["fuzzy"]["rms_cross_track_m"])
+
+
+def test_example_robot_scenario_derives_a_moving_controller():
+    from pathlib import Path
+
+    from mecanum.tracking import load_tracking_scenario
+
+    ex = Path(__file__).resolve().parents[1] / "examples" / "tune_robot_22kg.toml"
+    sc = load_tracking_scenario(ex)
+    ctrl = sc.build_controller()
+    brk = vehicle_scales(sc.build_vehicle(), sc.build_surface()).breakaway_torque_Nm
+    assert brk[0] == pytest.approx(0.38, abs=0.005)
+    assert min(ctrl.base_torques_Nm) > 1.3 * brk[0]
+    ref = derive_controller(robot_22kg(), CONCRETE, FIG13)
+    assert ctrl.base_torques_Nm == pytest.approx(ref.base_torques_Nm)
+    assert ctrl.pid.kp == pytest.approx(ref.pid.kp)

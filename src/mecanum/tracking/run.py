@@ -88,7 +88,7 @@ def track(
         counts = drive.counts.copy()
         system = drive.system
     else:
-        traj, counts, system = _run_compiled_traj(
+        run = CompiledRun(
             vehicle,
             surface,
             path,
@@ -98,8 +98,10 @@ def track(
             s0,
             model,
             record_every,
-            model_options,
+            **model_options,
         )
+        run.run()
+        traj, counts, system = run.trajectory(), run.counts.copy(), run.system
     wall = time.perf_counter() - t_wall
     err = _errors_along(traj, path, controller.window_m)
     metrics = tracking_metrics(traj, path, controller, err)
@@ -247,25 +249,6 @@ def _fuzzy_system_for(controller: TrackingController):
     if "sys" not in _DEFAULT_SYSTEM:
         _DEFAULT_SYSTEM["sys"] = PaperControllerDesign().system()
     return _DEFAULT_SYSTEM["sys"]
-
-
-def _run_compiled_traj(
-    vehicle, surface, path, controller, duration_s, dt_s, s0, model, record_every, model_options
-):
-    run = CompiledRun(
-        vehicle,
-        surface,
-        path,
-        controller,
-        duration_s,
-        dt_s,
-        s0,
-        model,
-        record_every,
-        **model_options,
-    )
-    run.run()
-    return run.trajectory(), run.counts.copy(), run.system
 
 
 def run_tracking(
