@@ -190,11 +190,16 @@ def test_shipped_tuned_controllers_beat_the_paper_controller_everywhere():
     import tomllib
 
     from mecanum.studies.reproduce import data_file
-    from mecanum.studies.tuning_study import SHIPPED, tuning_comparison
+    from mecanum.studies.tuning_study import (
+        SHIPPED,
+        SHIPPED_BUDGET,
+        SHIPPED_SEED,
+        tuning_comparison,
+    )
 
     for name in SHIPPED.values():
         info = tomllib.loads(data_file(name).read_text())["tuning"]
-        assert info["seed"] == 0 and info["evaluations"] == 300
+        assert info["seed"] == SHIPPED_SEED and info["evaluations"] == SHIPPED_BUDGET
     comp = tuning_comparison()
     t = comp.table.set_index(["case", "controller"])
     assert len(t) == 9 and t["valid"].all()

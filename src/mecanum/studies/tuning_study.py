@@ -11,7 +11,7 @@ starts), as in the tuning objective (:mod:`mecanum.tracking.robust_tuning`).
 The tuned controllers of the report are shipped in the package data
 (``mecanum/data/tuned_fuzzy_fig13.toml``, ``tuned_pid_fig13.toml``) so that ``mecanum
 reproduce`` does not spend minutes tuning; they were made by this module's
-:func:`regenerate_shipped` (``python -m mecanum.studies.tuning_study``: CMA-ES, 300
+:func:`regenerate_shipped` (``python -m mecanum.studies.tuning_study``: CMA-ES, 500
 evaluations, seed 0, 4 plants), and :func:`tuning_comparison` can tune afresh instead
 (``budget=...``).
 """
@@ -19,6 +19,7 @@ evaluations, seed 0, 4 plants), and :func:`tuning_comparison` can tune afresh in
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
@@ -27,13 +28,13 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..tracking import TrackingScenario, load_tracking_scenario, track
+from ..tracking import TrackingScenario, TrackingWarning, load_tracking_scenario, track
 from ..tracking import robust_tuning as rt
 
 #: Shipped tuned controllers (package data), by kind.
 SHIPPED = {"fuzzy": "tuned_fuzzy_fig13.toml", "pid": "tuned_pid_fig13.toml"}
 #: How the shipped files were made (regenerate_shipped's defaults).
-SHIPPED_BUDGET, SHIPPED_SEED, SHIPPED_PLANTS = 300, 0, 4
+SHIPPED_BUDGET, SHIPPED_SEED, SHIPPED_PLANTS = 500, 0, 4
 LABELS = ("paper fuzzy", "tuned fuzzy", "tuned PID")
 CASE_TITLES = {
     "sinusoid": "Fig. 13 sinusoid (after 1st wavelength)",
@@ -81,7 +82,14 @@ def _run_case(sc: TrackingScenario, ctrl, case: str):
     elif case == "disturbance":
         duration = rt.DISTURBANCE_DURATION_S
         dist = rt.disturbance_for(ctrl, duration)
-    res = track(
+    with warnings.catch_warnings():  # saturation is expected (0.3 m offset); in the table
+        warnings.simplefilter("ignore", TrackingWarning)
+        res = _track(sc, path, ctrl, dist, duration, init)
+    return _row(sc, path, ctrl, case, dist, res), res
+
+
+def _track(sc, path, ctrl, dist, duration, init):
+    return track(
         sc.build_vehicle(),
         sc.build_surface(),
         path,
@@ -92,6 +100,9 @@ def _run_case(sc: TrackingScenario, ctrl, case: str):
         model=sc.model,
         **sc.model_options(),
     )
+
+
+def _row(sc, path, ctrl, case, dist, res) -> dict:
     if case == "sinusoid":
         keep = res.arc_length >= path.settle_arc_length_m
     elif case == "disturbance":
@@ -108,7 +119,7 @@ def _run_case(sc: TrackingScenario, ctrl, case: str):
         "chatter": rt.chatter(res.trajectory.torques[::every], ctrl),
         "valid": res.valid,
     }
-    return row, res
+    return row
 
 
 def load_shipped(sc: TrackingScenario | None = None) -> dict[str, Any]:

@@ -7,8 +7,10 @@ What is tuned (the scenario's controller is the start, x = 0):
   log(error universe / start), log(d_error universe / start), log(output_scale / start), the
   peak of the inner error terms LPI/LTI as a share a of the universe (start 0.5), and the
   peaks of the output terms NS/PS and NM/PM as shares b1 < b2 of the output universe (start
-  1/3, 2/3). Terms stay triangles forming a partition of unity and symmetric about zero, so
-  the surfaces stay odd and monotone (the paper's principle, section 4).
+  1/3, 2/3); bounds in :data:`FUZZY_BOUNDS` (universes 1/20..20 x and 1/20..7 x, output
+  scale 1/4.5..12 x the start, a in 0.005..0.95). Terms stay triangles forming a partition
+  of unity and symmetric about zero, so the surfaces stay odd and monotone (the paper's
+  principle, section 4).
 
 Objective (robust, not one run; our choice): every candidate runs the compiled closed loop
 (:class:`mecanum.tracking.CompiledRun`) on
@@ -22,9 +24,8 @@ Objective (robust, not one run; our choice): every candidate runs the compiled c
   mass (and wheel loads, yaw inertia) x U(0.85, 1.15), F0 and K x U(0.8, 1.2), theta x
   U(0.9, 1.1) (drawn again when the breakaway torque would exceed 85 % of the base torque:
   such a plant crawls whatever the controller does), on a floor drawn among the presets on
-  which the scenario's base torque moves
-  the vehicle and its torque limits stay below adhesion (for the paper's case: concrete,
-  brick).
+  which the scenario's base torque moves the vehicle and its torque limits stay below
+  adhesion (for the paper's case: concrete, brick).
 
 Score = 0.5 (mean + max over plants) of the sum over cases of RMS / RMS of the scenario's
 fuzzy controller on the nominal plant (so that each case counts alike) plus CHATTER_WEIGHT x
@@ -91,7 +92,7 @@ FUZZY_NAMES = (
     "output_outer_peak",
     "output_inner_ratio",
 )
-FUZZY_BOUNDS = ((-3.0, -3.0, -1.5, 0.05, 0.1, 0.05), (2.0, 2.0, 1.0, 0.95, 0.95, 0.95))
+FUZZY_BOUNDS = ((-3.0, -3.0, -1.5, 0.005, 0.1, 0.05), (3.0, 2.0, 2.5, 0.95, 0.95, 0.99))
 FUZZY_START = (0.0, 0.0, 0.0, 0.5, 2.0 / 3.0, 0.5)
 
 
@@ -446,7 +447,7 @@ def tune(
     budget: int = 300,
     seed: int = 0,
     n_plants: int = 4,
-    sigma0: float = 0.3,
+    sigma0: float = 0.5,
     start: TrackingController | None = None,
     out: str | Path | None = None,
 ) -> TuneResult:
