@@ -211,3 +211,10 @@ def test_example_robot_scenario_derives_a_moving_controller():
     ref = derive_controller(robot_22kg(), CONCRETE, FIG13)
     assert ctrl.base_torques_Nm == pytest.approx(ref.base_torques_Nm)
     assert ctrl.pid.kp == pytest.approx(ref.pid.kp)
+
+
+def test_laps_of_a_closed_path_are_progress_not_a_stall():
+    path = T.circle(1.0)
+    res = track(paper_table_1(), CONCRETE, path, TrackingController(), 12.0)
+    assert res.metrics["distance_along_path_m"] > 1.2 * path.length_m  # more than a lap
+    assert res.valid and not res.stalled

@@ -133,9 +133,12 @@ def stall_check(
     traj: Trajectory, path: tr.ReferencePath, controller: TrackingController, distance_m: float
 ) -> tuple[bool, float, str]:
     """(stalled, expected progress [m], reason). Stalled: the distance covered along the
-    path is below STALL_FRACTION of :func:`expected_progress_m` (capped at the path length),
+    path is below STALL_FRACTION of :func:`expected_progress_m` (capped at the length of an
+    open path),
     or below STALL_MIN_DISTANCE_M when the base torque cannot move the vehicle."""
-    expected = min(expected_progress_m(traj, controller), path.length_m)
+    expected = expected_progress_m(traj, controller)
+    if not path.closed:  # a closed path's arc length keeps counting laps
+        expected = min(expected, path.length_m)
     limit = STALL_FRACTION * expected if expected > 0 else STALL_MIN_DISTANCE_M
     if distance_m >= limit:
         return False, expected, ""
