@@ -106,6 +106,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "inverse",
             "sizing",
             "sizing_scenario",
+            "drive_sim",
             "ros2",
         ),
     ),

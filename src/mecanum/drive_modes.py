@@ -103,6 +103,41 @@ def check_loop_stable(vehicle: Vehicle, gains: SpeedLoopGains, period_s: float) 
         )
 
 
+def _command_knots(command: Command) -> tuple[np.ndarray, np.ndarray] | None:
+    """(times, values) of a constant or scheduled command (for the compiled loop), or None
+    for a Python function of time."""
+    if isinstance(command, TorqueSchedule):
+        return command.times_s, command.torques_Nm[0]
+    if callable(command):
+        return None
+    return np.zeros(1), np.asarray(command, dtype=float)[None, :]
+
+
+def check_motor_moves(motor: Motor, vehicle: Vehicle, surface: Surface) -> None:
+    """Refuse a motor that cannot break the vehicle loose: the highest wheel torque at rest
+    (supply and current limits) must exceed the largest breakaway moment F0 P R (one line
+    naming the limit that is too low: the current limit, or the motor itself)."""
+    need = float(np.max(surface.rolling_F0 * vehicle.loads_N * vehicle.radii_m))
+    have = motor.stall_wheel_torque_Nm
+    if have > need:
+        return
+    g, eta, kt = motor.gear_ratio, motor.gear_efficiency, motor.torque_constant_Nm_per_A
+    supply_only = g * eta * kt * motor.supply_voltage_V / motor.resistance_ohm
+    if supply_only > need:  # the driver's current limit is what stops it
+        i_need = need / (g * eta * kt)
+        raise UserInputError(
+            "motor.current_limit_A",
+            motor.current_limit_A,
+            f"above the breakaway current {i_need:.3g} A (F0 P R = {need:.3g} N m at the "
+            "wheel; the vehicle cannot start)",
+        )
+    raise UserInputError(
+        "motor",
+        f"stall wheel torque {have:.3g} N m",
+        f"more than the breakaway moment {need:.3g} N m (the motor cannot move the vehicle)",
+    )
+
+
 def _command_function(command: Command, name: str) -> Callable[[float], np.ndarray]:
     """A command as a function of time returning (4,) or (3,) values."""
     if isinstance(command, TorqueSchedule):  # the schedule type serves any 4-vector
@@ -165,10 +200,20 @@ class WheelVelocityDrive:
         self.motor = motor
         self._jac = jacobian(vehicle)
         self._command = _command_function(command, "drive.wheel_speeds_rad_s")
+        self._knots = _command_knots(command)
+        self._surface = surface
+        if motor is not None:
+            check_motor_moves(motor, vehicle, surface)
         pr = vehicle.loads_N * vehicle.radii_m
         self._ff_k = surface.rolling_K_s_per_m * vehicle.radii_m * pr
         self._ff_f0 = surface.rolling_F0 * pr
         self.reset()
+
+    @property
+    def command_knots(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(times [s], values) of a constant or scheduled command, or None for a Python
+        function of time (:meth:`mecanum.drive_sim.DriveCommand.from_drive` reads it)."""
+        return self._knots
 
     def reset(self) -> None:
         """Clear the integrators and the log."""
@@ -258,6 +303,7 @@ class TwistDrive(WheelVelocityDrive):
     ) -> None:
         super().__init__(vehicle, surface, np.zeros(4), period_s, gains, motor)
         self._twist = _command_function(twist, "drive.twist")
+        self._knots = _command_knots(twist)
         if max_wheel_speed_rad_s is None and motor is not None:
             max_wheel_speed_rad_s = sustainable_wheel_speed(motor, vehicle, surface)
         self.max_wheel_speed_rad_s = (

@@ -1,0 +1,383 @@
+"""Compiled drive-train loop: the wheel torque command, the motor's limits and one model step,
+per kernel step dt, for one vehicle.
+
+Per kernel step from t to t + dt the loop
+
+1. computes the torque command M_cmd:
+   * ``MODE_TORQUE``: the torque schedule at the step's midpoint t + dt / 2 (for a
+     piecewise-linear schedule the held midpoint value is second-order accurate, like the
+     schedule the plain kernel integrates; an unclipped run differs from the plain one by
+     O(dt^2));
+   * ``MODE_WHEEL_VELOCITY`` and ``MODE_TWIST``: at the start of every control period the
+     per-wheel PI law of :mod:`mecanum.drive_modes` on the measured wheel rates (the twist
+     first mapped to wheel speeds by the inverse kinematics and scaled together at the
+     wheel speed limit); held over the period;
+2. clips M_cmd to the motor's torque-speed and current limits at the wheel rate at the
+   start of the step (:meth:`mecanum.motor.Motor.torque_limits`) and **holds the clipped
+   torque over the step** (zero-order hold). Our choice, for speed and because it is what a
+   digital drive does: the limit moves with the wheel speed inside the step, so a clipped
+   torque is off by |dT/dw| |dw| = O(dt) within the step, and the trajectory by O(dt)
+   while a limit binds (the back-EMF slope k_t k_e G^2 / R times the wheel's speed change
+   over one step; 1 ms steps: below 1e-3 of the torque for the motors of the examples);
+3. advances the model one step with its own single-step function: no-slip models
+   :func:`.kernel.rk4_step_events` with a one-knot constant schedule, the model ``slip``
+   :func:`.slip_kernel.slip_step`.
+
+Energy bookkeeping per wheel and step, with the step's constant torque T, current
+i = T_m / k_t (T_m the motor torque of :meth:`~mecanum.motor.Motor.motor_torque` at the
+start rate) and the wheel's angle increment d_phi = dt (w_n + w_n+1) / 2 (trapezoid):
+mechanical work T d_phi, copper loss R i^2 dt, gear loss (T_m G - T) d_phi and electrical
+energy R i^2 dt + k_e G i d_phi; for k_e = k_t the last is the sum of the other three.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from .kernel import JR0, R0, _torques4_side, rk4_step_events
+from .slip_kernel import WORKSPACE_SIZE, slip_step
+
+MODE_TORQUE = 0
+MODE_WHEEL_VELOCITY = 1
+MODE_TWIST = 2
+
+# ---- control row layout (floats) --------------------------------------------------------
+C_MODE = 0
+C_NSUB = 1  # kernel steps per control period
+C_KP = 2
+C_KI = 3
+C_FF = 4  # 1.0: feed-forward of the rolling resistance at the commanded speed
+C_FFK = 5  # feed-forward K R P R per wheel (4)
+C_FF0 = 9  # feed-forward F0 P R per wheel (4)
+C_JAC = 13  # inverse kinematics J, 4 x 3 row-major (wheel rates from the twist)
+C_WMAX = 25  # wheel speed limit of the twist mode [rad/s] (inf: none)
+C_MOTOR = 26  # 1.0 if a motor limits the torques
+C_KT = 27
+C_KE = 28
+C_RES = 29
+C_U = 30
+C_IMAX = 31
+C_GEAR = 32
+C_ETA = 33
+CONTROL_SIZE = 34
+
+# ---- recorded per-wheel quantities (n_rec, 4, N_WHEEL_OUT) ------------------------------
+W_CMD = 0  # commanded wheel speed [rad/s] (NaN in torque mode)
+W_SAT = 1  # 1.0 if the motor limit clipped the wheel in the step that ended here
+W_CURRENT = 2  # motor current of that step [A]
+W_POWER = 3  # electrical power at the end of that step [W]
+W_E_ELEC = 4  # cumulative electrical energy [J]
+W_E_MECH = 5  # cumulative mechanical work at the wheel [J]
+W_E_CU = 6  # cumulative copper loss [J]
+W_E_GEAR = 7  # cumulative gear loss [J]
+N_WHEEL_OUT = 8
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+def _to_wheel(tm, w, c):
+    g = c[C_GEAR]
+    eta = c[C_ETA]
+    return g * tm / eta if tm * w < 0.0 else g * eta * tm
+
+
+@nb.njit(cache=True, error_model="numpy", nogil=True)
+def clip_torque(m, w, c):
+    """Wheel torque m [N m] clipped to the motor's limits at wheel rate w [rad/s]; returns
+    (clipped torque, True if clipped). No motor (c[C_MOTOR] = 0): unchanged."""
+    if c[C_MOTOR] < 0.5:
+        return m, False
+    kt = c[C_KT]
+    ke = c[C_KE]
+    r = c[C_RES]
+    u = c[C_U]
+    imax = c[C_IMAX]
+    wm = c[C_GEAR] * w
+    tm_hi = min(kt * imax, kt * (u - ke * wm) / r)
+    tm_lo = max(-kt * imax, kt * (-u - ke * wm) / r)
+    lo = _to_wheel(tm_lo, w, c)
+    hi = max(lo, _to_wheel(tm_hi, w, c))
+    if m < lo:
+        return lo, True
+    if m > hi:
+        return hi, True
+    return m, False
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+def _current(m, w, c):
+    """Motor current [A] for wheel torque m at wheel rate w (0 without a motor)."""
+    if c[C_MOTOR] < 0.5:
+        return 0.0
+    g = c[C_GEAR]
+    eta = c[C_ETA]
+    tm = m * eta / g if m * w < 0.0 else m / (g * eta)
+    return tm / c[C_KT]
+
+
+@nb.njit(cache=True, error_model="numpy", nogil=True)
+def _control(t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd):
+    """The torque command of one control instant (PI modes) or one step (torque mode),
+    written to mcmd (4,); commanded wheel speeds to wcmd. Returns the twist scale."""
+    mode = c[C_MODE]
+    if mode == MODE_TORQUE:
+        a0, a1, a2, a3 = _torques4_side(t + 0.5 * dt, cmd_t, cmd_v, 0, False)
+        mcmd[0], mcmd[1], mcmd[2], mcmd[3] = a0, a1, a2, a3
+        for i in range(4):
+            wcmd[i] = np.nan
+        return 1.0
+    a0, a1, a2, a3 = _torques4_side(t, cmd_t, cmd_v, 0, False)
+    scale = 1.0
+    if mode == MODE_TWIST:
+        top = 0.0
+        for i in range(4):
+            j = C_JAC + 3 * i
+            wcmd[i] = c[j] * a0 + c[j + 1] * a1 + c[j + 2] * a2
+            top = max(top, abs(wcmd[i]))
+        if top > c[C_WMAX]:
+            scale = c[C_WMAX] / top
+            for i in range(4):
+                wcmd[i] *= scale
+    else:
+        wcmd[0], wcmd[1], wcmd[2], wcmd[3] = a0, a1, a2, a3
+    period = c[C_NSUB] * dt
+    for i in range(4):
+        e = wcmd[i] - rates[i]
+        m = c[C_KP] * e + c[C_KI] * (integral[i] + e * period)
+        if c[C_FF] > 0.5:
+            sg = 1.0 if wcmd[i] > 0.0 else (-1.0 if wcmd[i] < 0.0 else 0.0)
+            m += c[C_FFK + i] * wcmd[i] + c[C_FF0 + i] * sg
+        clipped, sat = clip_torque(m, rates[i], c)
+        # conditional integration (anti-windup): a clipped wheel keeps its integral
+        if not sat:
+            integral[i] += e * period
+        mcmd[i] = clipped
+    return scale
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+def _account(m, w0, w1, dt, c, acc, i):
+    """Add one step's energies of wheel i to acc (4 x 4: elec, mech, copper, gear)."""
+    cur = _current(m, w0, c)
+    dphi = 0.5 * dt * (w0 + w1)
+    mech = m * dphi
+    acc[i, 1] += mech
+    if c[C_MOTOR] > 0.5:
+        g = c[C_GEAR]
+        cu = c[C_RES] * cur * cur * dt
+        acc[i, 0] += cu + c[C_KE] * g * cur * dphi
+        acc[i, 2] += cu
+        acc[i, 3] += c[C_KT] * cur * g * dphi - mech
+    return cur
+
+
+@nb.njit(cache=True, error_model="numpy", nogil=True)
+def _record(rec, m, w1, cur, sat, wcmd, scale, c, acc, torques, wheel, scales):
+    for i in range(4):
+        torques[rec, i] = m[i]
+        wheel[rec, i, W_CMD] = wcmd[i]
+        wheel[rec, i, W_SAT] = 1.0 if sat[i] else 0.0
+        wheel[rec, i, W_CURRENT] = cur[i]
+        u = c[C_RES] * cur[i] + c[C_KE] * c[C_GEAR] * w1[i] if c[C_MOTOR] > 0.5 else 0.0
+        wheel[rec, i, W_POWER] = u * cur[i]
+        wheel[rec, i, W_E_ELEC] = acc[i, 0]
+        wheel[rec, i, W_E_MECH] = acc[i, 1]
+        wheel[rec, i, W_E_CU] = acc[i, 2]
+        wheel[rec, i, W_E_GEAR] = acc[i, 3]
+    scales[rec] = scale
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+def _noslip_rates(s, p, rates):
+    for i in range(4):
+        j = JR0 + 3 * i
+        rates[i] = (p[j] * s[3] + p[j + 1] * s[4] + p[j + 2] * s[5]) / p[R0 + i]
+
+
+@nb.njit(cache=True, error_model="numpy", nogil=True)
+def drive_loop_noslip(
+    s0, dt, n_steps, record_every, p, c, cmd_t, cmd_v, states, stuck, torques, wheel, scales
+):
+    """Run a no-slip model (state 6) under the drive train for n_steps steps of dt from s0;
+    records every ``record_every`` steps into states (n_rec, 6), stuck (n_rec,), torques
+    (n_rec, 4) [N m], wheel (n_rec, 4, N_WHEEL_OUT) and scales (n_rec,) (module docstring).
+    Record 0 holds the initial state with the first step's torques."""
+    s = s0.copy()
+    nxt = np.empty(6)
+    knot_t = np.zeros(1)
+    knot_m = np.zeros((1, 1, 4))
+    rates = np.empty(4)
+    rates1 = np.empty(4)
+    integral = np.zeros(4)
+    mcmd = np.zeros(4)
+    wcmd = np.zeros(4)
+    m = np.zeros(4)
+    cur = np.zeros(4)
+    sat = np.zeros(4, dtype=np.bool_)
+    acc = np.zeros((4, 4))
+    n_sub = int(c[C_NSUB])
+    scale = 1.0
+    for j in range(6):
+        states[0, j] = s[j]
+    stuck[0] = False
+    rec = 1
+    count = 0
+    for n in range(n_steps):
+        t = n * dt
+        _noslip_rates(s, p, rates)
+        if c[C_MODE] == MODE_TORQUE or n % n_sub == 0:
+            scale = _control(t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd)
+        for i in range(4):
+            m[i], sat[i] = clip_torque(mcmd[i], rates[i], c)
+            knot_m[0, 0, i] = m[i]
+        held = rk4_step_events(s, t, dt, knot_t, knot_m, 0, p, nxt)[1]
+        _noslip_rates(nxt, p, rates1)
+        for i in range(4):
+            cur[i] = _account(m[i], rates[i], rates1[i], dt, c, acc, i)
+        if n == 0:
+            _record(0, m, rates, cur, sat, wcmd, scale, c, acc, torques, wheel, scales)
+        for j in range(6):
+            s[j] = nxt[j]
+        count += 1
+        if count == record_every:
+            count = 0
+            for j in range(6):
+                states[rec, j] = s[j]
+            stuck[rec] = held
+            _record(rec, m, rates1, cur, sat, wcmd, scale, c, acc, torques, wheel, scales)
+            rec += 1
+
+
+@nb.njit(cache=True, error_model="numpy", nogil=True)
+def drive_loop_slip(
+    s0, dt, n_steps, record_every, p, c, cmd_t, cmd_v, states, stuck, torques, wheel, scales
+):
+    """As :func:`drive_loop_noslip` for the model ``slip`` (state 10: the wheel rates are
+    states; stuck: all four wheels held at zero rate in the step)."""
+    s = s0.copy()
+    nxt = np.empty(10)
+    held4 = np.zeros(4, dtype=np.bool_)
+    ws = np.zeros(WORKSPACE_SIZE)
+    knot_t = np.zeros(1)
+    knot_m = np.zeros((1, 1, 4))
+    rates = np.empty(4)
+    rates1 = np.empty(4)
+    integral = np.zeros(4)
+    mcmd = np.zeros(4)
+    wcmd = np.zeros(4)
+    m = np.zeros(4)
+    cur = np.zeros(4)
+    sat = np.zeros(4, dtype=np.bool_)
+    acc = np.zeros((4, 4))
+    n_sub = int(c[C_NSUB])
+    scale = 1.0
+    for j in range(10):
+        states[0, j] = s[j]
+    stuck[0] = False
+    rec = 1
+    count = 0
+    for n in range(n_steps):
+        t = n * dt
+        for i in range(4):
+            rates[i] = s[6 + i]
+        if c[C_MODE] == MODE_TORQUE or n % n_sub == 0:
+            scale = _control(t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd)
+        for i in range(4):
+            m[i], sat[i] = clip_torque(mcmd[i], rates[i], c)
+            knot_m[0, 0, i] = m[i]
+        slip_step(s, t, dt, knot_t, knot_m, 0, p, nxt, held4, ws)
+        for i in range(4):
+            rates1[i] = nxt[6 + i]
+            cur[i] = _account(m[i], rates[i], rates1[i], dt, c, acc, i)
+        if n == 0:
+            _record(0, m, rates, cur, sat, wcmd, scale, c, acc, torques, wheel, scales)
+        for j in range(10):
+            s[j] = nxt[j]
+        count += 1
+        if count == record_every:
+            count = 0
+            for j in range(10):
+                states[rec, j] = s[j]
+            stuck[rec] = held4[0] and held4[1] and held4[2] and held4[3]
+            _record(rec, m, rates1, cur, sat, wcmd, scale, c, acc, torques, wheel, scales)
+            rec += 1
+
+
+def control_row(
+    mode: int,
+    n_sub: int,
+    kp: float = 0.0,
+    ki: float = 0.0,
+    feedforward: bool = False,
+    ff_k: np.ndarray | None = None,
+    ff_f0: np.ndarray | None = None,
+    jac: np.ndarray | None = None,
+    max_wheel_speed_rad_s: float | None = None,
+    motor=None,
+) -> np.ndarray:
+    """The control row the loops read (layout: the C_* offsets of this module)."""
+    c = np.zeros(CONTROL_SIZE)
+    c[C_MODE] = mode
+    c[C_NSUB] = n_sub
+    c[C_KP] = kp
+    c[C_KI] = ki
+    c[C_FF] = 1.0 if feedforward else 0.0
+    c[C_FFK : C_FFK + 4] = 0.0 if ff_k is None else ff_k
+    c[C_FF0 : C_FF0 + 4] = 0.0 if ff_f0 is None else ff_f0
+    c[C_JAC : C_JAC + 12] = 0.0 if jac is None else np.asarray(jac, dtype=float).ravel()
+    c[C_WMAX] = math.inf if max_wheel_speed_rad_s is None else max_wheel_speed_rad_s
+    c[C_GEAR] = 1.0
+    c[C_ETA] = 1.0
+    if motor is not None:
+        c[C_MOTOR] = 1.0
+        c[C_KT] = motor.torque_constant_Nm_per_A
+        c[C_KE] = motor.back_emf_V_s_per_rad
+        c[C_RES] = motor.resistance_ohm
+        c[C_U] = motor.supply_voltage_V
+        c[C_IMAX] = motor.current_limit_A
+        c[C_GEAR] = motor.gear_ratio
+        c[C_ETA] = motor.gear_efficiency
+    return c
+
+
+def run_drive_loop(
+    slip: bool,
+    s0: np.ndarray,
+    dt: float,
+    n_steps: int,
+    record_every: int,
+    params: np.ndarray,
+    control: np.ndarray,
+    cmd_t: np.ndarray,
+    cmd_v: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Allocate the records and run the compiled loop of one vehicle. ``cmd_v`` (K, 4):
+    torques [N m], wheel speeds [rad/s] or twists (vx, vy, omega, 0) at the knot times
+    ``cmd_t`` (K,) [s], piecewise linear, held outside. Returns (states, stuck, torques,
+    wheel, scales) as recorded (see :func:`drive_loop_noslip`)."""
+    n_rec = n_steps // record_every + 1
+    dim = s0.shape[0]
+    states = np.empty((n_rec, dim))
+    stuck = np.zeros(n_rec, dtype=np.bool_)
+    torques = np.empty((n_rec, 4))
+    wheel = np.empty((n_rec, 4, N_WHEEL_OUT))
+    scales = np.empty(n_rec)
+    fn = drive_loop_slip if slip else drive_loop_noslip
+    fn(
+        np.ascontiguousarray(s0, dtype=np.float64),
+        float(dt),
+        int(n_steps),
+        int(record_every),
+        np.ascontiguousarray(params, dtype=np.float64),
+        np.ascontiguousarray(control, dtype=np.float64),
+        np.ascontiguousarray(cmd_t, dtype=np.float64),
+        np.ascontiguousarray(np.asarray(cmd_v, dtype=np.float64).reshape(1, -1, 4)),
+        states,
+        stuck,
+        torques,
+        wheel,
+        scales,
+    )
+    return states, stuck, torques, wheel, scales
