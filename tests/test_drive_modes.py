@@ -78,3 +78,247 @@ def test_derived_gains_scale_with_the_vehicle() -> None:
     )
     big = speed_loop_gains(heavy, 1e-3)
     assert big.kp_Nm_s_per_rad > 2.5 * small.kp_Nm_s_per_rad
+
+
+# ---- the compiled drive-train loop (mecanum.dynamics.drive_loop) ---------------------------
+from mecanum.drive_sim import DriveCommand, simulate_drive  # noqa: E402
+from mecanum.dynamics.exact import mass_matrix  # noqa: E402
+
+#: A floor without rolling resistance (the unloaded motor: only the vehicle's inertia).
+FRICTIONLESS = mc.Surface(
+    name="no resistance",
+    rolling_K_s_per_m=0.0,
+    rolling_F0=0.0,
+    adhesion_longitudinal=10.0,
+    adhesion_lateral=10.0,
+    provenance={"all": "test: an ideal floor"},
+)
+GEAR_MOTOR = Motor.from_stall(
+    stall_torque_Nm=0.35,
+    no_load_speed_rad_s=4000 * 2 * np.pi / 60,
+    voltage_V=12.0,
+    current_limit_A=1.0,
+    gear_ratio=10.0,
+    gear_efficiency=0.85,
+)
+
+
+@pytest.mark.parametrize("kind", ["wheel_velocity", "twist"])
+def test_compiled_loop_equals_the_python_drive(kind) -> None:
+    motor = Motor.from_stall(stall_torque_Nm=0.5, no_load_speed_rad_s=30.0, voltage_V=12.0)
+    if kind == "twist":
+
+        def make():
+            return TwistDrive(MIXED, CONCRETE, [2.0, 1.0, 0.3], 1e-3, motor=motor)
+    else:
+
+        def make():
+            return WheelVelocityDrive(MIXED, CONCRETE, [25.0, 10.0, -5.0, 40.0], 1e-3, motor=motor)
+
+    python_drive = make()
+    slow = mc.simulate(MIXED, CONCRETE, python_drive, 2.0, 1e-3, check_validity=False)
+    fast = simulate_drive(
+        MIXED, CONCRETE, DriveCommand.from_drive(make()), 2.0, 1e-3, check_validity=False
+    )
+    np.testing.assert_allclose(fast.states, slow.states, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(fast.torques, slow.torques, rtol=0, atol=1e-12)
+    rec = fast.meta["drive"]
+    log_sat = np.array(python_drive.log.saturated)
+    assert log_sat.any()  # the case exercises the motor limit
+    np.testing.assert_array_equal(rec.saturated[1:], log_sat)
+    np.testing.assert_allclose(rec.scale[1:], python_drive.log.scale, rtol=0, atol=1e-15)
+
+
+def test_unloaded_motor_reaches_its_no_load_speed_as_the_closed_form() -> None:
+    """Forward motion on a floor without resistance, a torque command above the motor's
+    limit: J dw/dt = a - b w with J = m_eff R^2 / 4 per wheel, b = G^2 eta k_t k_e / R_a,
+    so w = w0 (1 - exp(-t / tau)); the held torque makes the run first order in dt."""
+    v = mc.paper_table_1()
+    motor = Motor.from_stall(
+        stall_torque_Nm=0.05, no_load_speed_rad_s=200.0, voltage_V=12.0, gear_ratio=10.0,
+        gear_efficiency=0.8,
+    )  # fmt: skip
+    r = 0.05
+    j = v.longitudinal_effective_mass_kg * r**2 / 4
+    b = 10.0**2 * 0.8 * motor.torque_constant_Nm_per_A * motor.back_emf_V_s_per_rad
+    tau = j / (b / motor.resistance_ohm)
+    w0 = motor.no_load_wheel_speed_rad_s
+    cmd = DriveCommand.constant("torque", [5.0] * 4, motor=motor)
+    errors = []
+    for dt in (2e-3, 1e-3):
+        run = simulate_drive(v, FRICTIONLESS, cmd, round(10 * tau, 2), dt, check_validity=False)
+        w = run.wheel_rates[:, 0]
+        exact = w0 * (1.0 - np.exp(-run.t / tau))
+        errors.append(np.max(np.abs(w - exact)) / w0)
+        assert w[-1] == pytest.approx(exact[-1], rel=1e-4)
+        assert np.all(run.meta["drive"].saturated[1:])
+    assert errors[1] < 2e-3 and errors[0] / errors[1] == pytest.approx(2.0, rel=0.1)
+
+
+def test_stall_limited_start_follows_the_current_limit() -> None:
+    """Until the back-EMF takes over (w_c = (U - R i_max) / (k_e G)), the driver holds the
+    current at its limit: a constant wheel torque G eta k_t i_max, so v = 4 T t / (R m_eff)."""
+    v = mc.paper_table_1()
+    m = GEAR_MOTOR
+    run = simulate_drive(
+        v, FRICTIONLESS, DriveCommand.constant("torque", [5.0] * 4, motor=m), 2.0, 1e-3,
+        check_validity=False,
+    )  # fmt: skip
+    rec = run.meta["drive"]
+    torque = m.gear_ratio * m.gear_efficiency * m.torque_constant_Nm_per_A * m.current_limit_A
+    w_c = (m.supply_voltage_V - m.resistance_ohm * m.current_limit_A) / (
+        m.back_emf_V_s_per_rad * m.gear_ratio
+    )
+    limited = run.wheel_rates[:, 0] < w_c * (1 - 1e-3)
+    assert limited[:100].all() and not limited[-1]
+    np.testing.assert_allclose(rec.current_A[limited], m.current_limit_A, rtol=1e-12)
+    vx = 4 * torque * run.t / (0.05 * v.longitudinal_effective_mass_kg)
+    np.testing.assert_allclose(run.vx[limited], vx[limited], rtol=1e-9, atol=1e-12)
+    assert np.all(rec.current_A[-1] < m.current_limit_A)
+
+
+def test_compiled_twist_keeps_the_direction_when_scaled() -> None:
+    cmd = DriveCommand.constant("twist", [2.0, 1.0, 0.0], motor=GEAR_MOTOR)
+    run = simulate_drive(MIXED, CONCRETE, cmd, 6.0, 1e-3, check_validity=False)
+    vx, vy, om = run.twist[-1]
+    assert vy / vx == pytest.approx(0.5, rel=1e-6) and abs(om) < 1e-9
+    rec = run.meta["drive"]
+    assert rec.summary()["twist_scaled"] and "scaled" in rec.notes[0]
+
+
+def test_energy_balance_of_the_drive_train() -> None:
+    """Electrical energy = mechanical work + copper loss + gear loss (k_e = k_t), and the
+    mechanical work = kinetic energy gained + rolling-resistance dissipation (the model)."""
+    cmd = DriveCommand.constant("twist", [0.4, 0.2, 0.3], motor=GEAR_MOTOR)
+    run = simulate_drive(MIXED, CONCRETE, cmd, 3.0, 1e-4, check_validity=False)
+    rec = run.meta["drive"]
+    parts = rec.mechanical_work_J + rec.copper_loss_J + rec.gear_loss_J
+    assert rec.electrical_energy_J == pytest.approx(parts, rel=1e-6)
+    assert rec.copper_loss_J > 0 and rec.gear_loss_J > 0
+    nu = run.twist
+    m = mass_matrix(MIXED)
+    ke = 0.5 * np.einsum("ni,ij,nj->n", nu, m, nu)
+    p_res = np.sum(run.resistance * run.wheel_rates, axis=1)
+    dissipated = np.sum(0.5 * (p_res[1:] + p_res[:-1]) * np.diff(run.t))
+    assert rec.mechanical_work_J == pytest.approx(ke[-1] - ke[0] + dissipated, rel=1e-4)
+
+
+def test_torque_mode_with_a_motor_that_never_binds_is_the_plain_run() -> None:
+    big = Motor.from_stall(stall_torque_Nm=5.0, no_load_speed_rad_s=500.0, voltage_V=24.0)
+    m = [0.1, 0.12, 0.08, 0.1]
+    plain = mc.simulate(MIXED, CONCRETE, m, 3.0, 1e-3, check_validity=False)
+    run = simulate_drive(
+        MIXED, CONCRETE, DriveCommand.constant("torque", m, motor=big), 3.0, 1e-3,
+        check_validity=False,
+    )  # fmt: skip
+    np.testing.assert_allclose(run.states, plain.states, rtol=0, atol=1e-13)
+    assert not run.meta["drive"].saturated.any()
+
+
+def test_wheel_loops_reach_their_command_in_the_slip_model() -> None:
+    v = mc.paper_table_1()
+    cmd = DriveCommand.constant("wheel_velocity", [10.0] * 4, motor=GEAR_MOTOR)
+    run = simulate_drive(v, CONCRETE, cmd, 3.0, 1e-3, model="slip", check_validity=False)
+    np.testing.assert_allclose(run.wheel_rates[-1], 10.0, atol=1e-6)
+    assert run.vx[-1] == pytest.approx(0.5, rel=1e-2)  # little slip at constant speed
+
+
+def test_a_current_limit_below_the_breakaway_current_is_refused() -> None:
+    weak = Motor.from_stall(
+        stall_torque_Nm=0.35, no_load_speed_rad_s=400.0, voltage_V=12.0, current_limit_A=0.05,
+        gear_ratio=10.0,
+    )  # fmt: skip
+    cmd = DriveCommand.constant("wheel_velocity", [5.0] * 4, motor=weak)
+    with pytest.raises(UserInputError, match="current_limit_A.*breakaway current"):
+        simulate_drive(MIXED, CONCRETE, cmd, 1.0, 1e-3)
+
+
+def test_unstable_gains_are_refused_by_the_compiled_loop() -> None:
+    j = effective_wheel_inertia(MIXED)
+    cmd = DriveCommand.constant(
+        "wheel_velocity", [5.0] * 4, gains=SpeedLoopGains(3.0 * j / 1e-2, 0.0),
+        control_period_s=1e-2,
+    )  # fmt: skip
+    with pytest.raises(UserInputError, match="stable at a control period"):
+        simulate_drive(MIXED, CONCRETE, cmd, 1.0, 1e-3)
+
+
+# ---- scenario files: [drive] mode and [motor] ----------------------------------------------
+EXAMPLES = __import__("pathlib").Path(__file__).resolve().parents[1] / "examples"
+
+
+@pytest.mark.parametrize(
+    "name", ["drive_wheel_velocity.toml", "drive_twist.toml", "drive_torque_motor.toml"]
+)
+def test_drive_examples_run_and_log_the_drive_train(name, tmp_path) -> None:
+    import json
+
+    import pandas as pd
+
+    from mecanum.commands.simulate import run_simulate
+
+    summary = run_simulate(EXAMPLES / name, tmp_path / "out", quiet=True)
+    drive = summary["drive"]
+    csv = pd.read_csv(tmp_path / "out" / "drive.csv")
+    assert json.loads((tmp_path / "out" / "summary.json").read_text())["drive"] == drive
+    assert drive["electrical_energy_J"] == pytest.approx(
+        drive["mechanical_work_J"] + drive["copper_loss_J"] + drive["gear_loss_J"], rel=1e-9
+    )
+    if name == "drive_wheel_velocity.toml":  # reaches the command; clipped while starting
+        assert max(abs(x) for x in drive["final_wheel_speed_error_rad_s"]) < 1e-6
+        assert drive["saturation"]["wheel_1"]["intervals_s"][0][0] == 0.0
+        assert drive["peak_current_A"] == pytest.approx(1.0)
+        assert 0.99 < csv["state_of_charge"].iloc[-1] < 1.0
+    elif name == "drive_twist.toml":  # the 2.5 m/s knot is beyond the wheels: flagged
+        assert drive["twist_scaled"] and drive["notes"]
+    else:  # the motor's no-load speed holds the torque drive back
+        assert all(drive["saturation"][f"wheel_{i}"]["saturated"] for i in range(1, 5))
+        assert summary["final_speed_m_s"] < GEAR_MOTOR.no_load_wheel_speed_rad_s * 0.05
+
+
+@pytest.mark.parametrize(
+    "drive, match",
+    [
+        ({"mode": "wheel_velocity", "torques_Nm": [0.1] * 4}, "belongs to another mode"),
+        ({"mode": "twist"}, "exactly one of vx_m_s"),
+        ({"mode": "wheel_velocity", "wheel_speeds_rad_s": [1.0] * 3}, "four numbers"),
+        ({"torques_Nm": [0.1] * 4, "kp_Nm_s_per_rad": 1.0}, "velocity modes"),
+        ({"mode": "fast", "torques_Nm": [0.1] * 4}, "drive.mode"),
+        (
+            {"mode": "twist", "schedule": [{"t_s": 0.0, "wheel_speeds_rad_s": [1.0] * 4}]},
+            "belongs to another mode|schedule knot 0",
+        ),
+    ],
+)
+def test_bad_drive_tables_are_one_line_errors(drive, match) -> None:
+    from mecanum.config import parse_scenario
+
+    with pytest.raises(UserInputError, match=match) as e:
+        parse_scenario({"duration_s": 1.0, "drive": drive})
+    assert "\n" not in str(e.value)
+
+
+def test_a_motor_table_is_refused_where_it_is_not_used() -> None:
+    from mecanum.config import parse_scenario
+    from mecanum.tracking.schema import TrackingScenario
+
+    motor = {"stall_torque_Nm": 0.3, "no_load_speed_rpm": 3000.0, "voltage_V": 12.0}
+    assert parse_scenario({"duration_s": 1.0, "motor": motor}).build_motor() is not None
+    with pytest.raises(UserInputError, match="motor"):
+        parse_scenario(
+            {"duration_s": 1.0, "motor": motor, "reference": {"type": "line"}}, TrackingScenario
+        )
+
+
+def test_unstable_scenario_gains_are_a_one_line_cli_error(tmp_path) -> None:
+    from mecanum.commands.simulate import run_simulate
+
+    f = tmp_path / "bad.toml"
+    f.write_text(
+        'duration_s = 1.0\n[drive]\nmode = "wheel_velocity"\n'
+        "wheel_speeds_rad_s = [5.0, 5.0, 5.0, 5.0]\ncontrol_period_s = 0.01\n"
+        "kp_Nm_s_per_rad = 50.0\nki_Nm_per_rad = 0.0\n"
+    )
+    with pytest.raises(UserInputError, match="stable at a control period"):
+        run_simulate(f, tmp_path / "out", quiet=True)
+    assert not (tmp_path / "out").exists()

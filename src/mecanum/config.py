@@ -30,7 +30,7 @@ from __future__ import annotations
 import math
 import tomllib
 from pathlib import Path
-from typing import Annotated, Any, Literal, TypeVar
+from typing import Annotated, Any, ClassVar, Literal, TypeVar
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
@@ -38,6 +38,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from .drive import TorqueSchedule
 from .dynamics.registry import get_model, model_names
 from .errors import UserInputError
+from .motor import RPM, Battery, Motor
 from .surface import Surface, load_surface_library, surface_preset
 from .vehicle import G_STANDARD, PAPER_TABLE_1, Vehicle, vehicle_from_table
 
@@ -142,42 +143,194 @@ class SurfaceTable(_Table):
     adhesion_lateral: Adhesion | None = None
 
 
+#: Largest commanded wheel speed [rad/s] (our choice: 1000 rad/s is 50 m/s on a 0.05 m wheel).
+MAX_WHEEL_SPEED_RAD_S = 1e3
+WheelSpeed = Annotated[
+    float, Field(ge=-MAX_WHEEL_SPEED_RAD_S, le=MAX_WHEEL_SPEED_RAD_S, allow_inf_nan=False)
+]
+#: Largest commanded body speed |vx|, |vy| [m/s] and yaw rate [rad/s] (as the initial state).
+TwistSpeed = Annotated[
+    float, Field(ge=-MAX_INITIAL_SPEED_M_S, le=MAX_INITIAL_SPEED_M_S, allow_inf_nan=False)
+]
+
+
 class ScheduleKnot(_Table):
-    """One knot of a piecewise-linear torque schedule."""
+    """One knot of a piecewise-linear schedule: torques (torque mode), wheel speeds
+    (wheel_velocity mode) or a twist (twist mode; missing components are 0)."""
 
     t_s: NonNegative
-    torques_Nm: list[Torque]
-
-    @field_validator("torques_Nm")
-    @classmethod
-    def _four(cls, v: list[float]) -> list[float]:
-        if len(v) != 4:
-            raise ValueError("four torques (wheels 1..4)")
-        return v
-
-
-class DriveTable(_Table):
-    """[drive]: constant torques or a schedule (exactly one of the two)."""
-
     torques_Nm: list[Torque] | None = None
-    schedule: list[ScheduleKnot] | None = None
+    wheel_speeds_rad_s: list[WheelSpeed] | None = None
+    vx_m_s: TwistSpeed | None = None
+    vy_m_s: TwistSpeed | None = None
+    omega_rad_s: TwistSpeed | None = None
 
-    @field_validator("torques_Nm")
+    @field_validator("torques_Nm", "wheel_speeds_rad_s")
     @classmethod
     def _four(cls, v: list[float] | None) -> list[float] | None:
         if v is not None and len(v) != 4:
-            raise ValueError("four torques (wheels 1..4)")
+            raise ValueError("four numbers (wheels 1..4)")
+        return v
+
+
+_KNOT_KEYS = {
+    "torque": ("torques_Nm",),
+    "wheel_velocity": ("wheel_speeds_rad_s",),
+    "twist": ("vx_m_s", "vy_m_s", "omega_rad_s"),
+}
+
+
+class DriveTable(_Table):
+    """[drive]: the mode and its command, constant or a schedule (exactly one of the two).
+
+    * ``mode = "torque"`` (default): ``torques_Nm`` [N m] or knots with ``torques_Nm``;
+    * ``mode = "wheel_velocity"``: ``wheel_speeds_rad_s`` or knots with it (per-wheel PI);
+    * ``mode = "twist"``: ``vx_m_s``, ``vy_m_s``, ``omega_rad_s`` (missing: 0) or knots with
+      them (inverse kinematics, then the wheel loops).
+
+    Options of the two velocity modes: ``control_period_s`` (default dt_s), ``kp_Nm_s_per_rad``
+    and ``ki_Nm_per_rad`` (default derived from the vehicle, :func:`mecanum.speed_loop_gains`),
+    ``bandwidth_rad_s`` (for the derived gains), ``feedforward`` and, for twists,
+    ``max_wheel_speed_rad_s`` (default with a [motor]: the sustainable wheel speed).
+    """
+
+    mode: Literal["torque", "wheel_velocity", "twist"] = "torque"
+    torques_Nm: list[Torque] | None = None
+    wheel_speeds_rad_s: list[WheelSpeed] | None = None
+    vx_m_s: TwistSpeed | None = None
+    vy_m_s: TwistSpeed | None = None
+    omega_rad_s: TwistSpeed | None = None
+    schedule: list[ScheduleKnot] | None = None
+    control_period_s: Annotated[float, Field(gt=0, le=1.0, allow_inf_nan=False)] | None = None
+    kp_Nm_s_per_rad: Annotated[float, Field(ge=0, le=1e4, allow_inf_nan=False)] | None = None
+    ki_Nm_per_rad: Annotated[float, Field(ge=0, le=1e6, allow_inf_nan=False)] | None = None
+    bandwidth_rad_s: Annotated[float, Field(gt=0, le=1e4, allow_inf_nan=False)] | None = None
+    feedforward: bool = True
+    max_wheel_speed_rad_s: (
+        Annotated[float, Field(gt=0, le=MAX_WHEEL_SPEED_RAD_S, allow_inf_nan=False)] | None
+    ) = None
+
+    @field_validator("torques_Nm", "wheel_speeds_rad_s")
+    @classmethod
+    def _four(cls, v: list[float] | None) -> list[float] | None:
+        if v is not None and len(v) != 4:
+            raise ValueError("four numbers (wheels 1..4)")
         return v
 
     @model_validator(mode="after")
     def _exactly_one(self) -> DriveTable:
-        if (self.torques_Nm is None) == (self.schedule is None):
-            raise ValueError("exactly one of torques_Nm or [[drive.schedule]]")
+        mine = _KNOT_KEYS[self.mode]
+        others = [k for m, keys in _KNOT_KEYS.items() if m != self.mode for k in keys]
+        wrong = [k for k in others if getattr(self, k) is not None]
+        if wrong:
+            raise ValueError(f"{wrong[0]} belongs to another mode (mode = {self.mode!r})")
+        constant = any(getattr(self, k) is not None for k in mine)
+        if constant == (self.schedule is not None):
+            raise ValueError(
+                f"exactly one of {' / '.join(mine)} or [[drive.schedule]] (mode = {self.mode!r})"
+            )
         if self.schedule is not None:
             ts = [k.t_s for k in self.schedule]
             if any(b < a for a, b in zip(ts[:-1], ts[1:])):
                 raise ValueError("schedule times t_s in non-decreasing order")
+            for n, knot in enumerate(self.schedule):
+                has = [k for k in _KNOT_KEYS[self.mode] if getattr(knot, k) is not None]
+                bad = [k for k in others if getattr(knot, k) is not None]
+                if bad or not has:
+                    raise ValueError(
+                        f"schedule knot {n}: {' / '.join(mine)} (mode = {self.mode!r})"
+                    )
+        if self.mode == "torque":
+            opts = ("control_period_s", "kp_Nm_s_per_rad", "ki_Nm_per_rad", "bandwidth_rad_s")
+            used = [k for k in opts if getattr(self, k) is not None]
+            if used:
+                raise ValueError(f"{used[0]} is for the velocity modes, not mode = 'torque'")
+        if (self.kp_Nm_s_per_rad is None) != (self.ki_Nm_per_rad is None):
+            raise ValueError("kp_Nm_s_per_rad and ki_Nm_per_rad together")
+        if self.max_wheel_speed_rad_s is not None and self.mode != "twist":
+            raise ValueError("max_wheel_speed_rad_s is for mode = 'twist'")
         return self
+
+    def knots(self) -> tuple[np.ndarray, np.ndarray]:
+        """(times (K,) [s], values (K, 4) or (K, 3)) of the command in SI units."""
+
+        def row(obj: Any) -> list[float]:
+            if self.mode == "twist":
+                return [getattr(obj, k) or 0.0 for k in _KNOT_KEYS["twist"]]
+            return list(getattr(obj, _KNOT_KEYS[self.mode][0]))
+
+        if self.schedule is None:
+            return np.zeros(1), np.array([row(self)])
+        return np.array([k.t_s for k in self.schedule]), np.array([row(k) for k in self.schedule])
+
+
+_DATASHEET = ("stall_torque_Nm", "no_load_speed_rpm", "voltage_V")
+_CONSTANTS = ("torque_constant_Nm_per_A", "resistance_ohm", "voltage_V")
+MotorPos = Annotated[float, Field(gt=0, allow_inf_nan=False, strict=True)]
+
+
+class MotorTable(_Table):
+    """[motor]: one wheel's DC motor and gearbox (see :class:`mecanum.motor.Motor`), by data
+    sheet (stall torque, no-load speed in rpm, voltage) or by constants (torque constant,
+    resistance, speed constant in rpm/V, voltage); rpm only at this boundary."""
+
+    stall_torque_Nm: MotorPos | None = None
+    no_load_speed_rpm: MotorPos | None = None
+    stall_current_A: MotorPos | None = None
+    torque_constant_Nm_per_A: MotorPos | None = None
+    resistance_ohm: MotorPos | None = None
+    speed_constant_rpm_per_V: MotorPos | None = None
+    voltage_V: MotorPos | None = None
+    current_limit_A: MotorPos | None = None
+    gear_ratio: MotorPos = 1.0
+    gear_efficiency: Annotated[float, Field(gt=0, le=1, allow_inf_nan=False, strict=True)] = 1.0
+    battery_voltage_V: MotorPos | None = None
+    battery_capacity_Ah: MotorPos | None = None
+    name: str = "motor"
+
+    @model_validator(mode="after")
+    def _one_form(self) -> MotorTable:
+        sheet = all(getattr(self, k) is not None for k in _DATASHEET)
+        const = all(getattr(self, k) is not None for k in _CONSTANTS)
+        if sheet == const:
+            raise ValueError(
+                "either stall_torque_Nm, no_load_speed_rpm and voltage_V, or "
+                "torque_constant_Nm_per_A, resistance_ohm and voltage_V"
+            )
+        if (self.battery_voltage_V is None) != (self.battery_capacity_Ah is None):
+            raise ValueError("battery_voltage_V and battery_capacity_Ah together")
+        return self
+
+    def build(self) -> Motor:
+        """The :class:`~mecanum.motor.Motor` this table describes."""
+        battery = (
+            Battery(self.battery_voltage_V, self.battery_capacity_Ah)
+            if self.battery_voltage_V is not None and self.battery_capacity_Ah is not None
+            else None
+        )
+        common: dict[str, Any] = dict(
+            current_limit_A=self.current_limit_A or float("inf"),
+            gear_ratio=self.gear_ratio,
+            gear_efficiency=self.gear_efficiency,
+            battery=battery,
+            name=self.name,
+        )
+        if self.stall_torque_Nm is not None:
+            return Motor.from_stall(
+                stall_torque_Nm=self.stall_torque_Nm,
+                no_load_speed_rad_s=self.no_load_speed_rpm * RPM,  # type: ignore[operator]
+                voltage_V=self.voltage_V,  # type: ignore[arg-type]
+                stall_current_A=self.stall_current_A,
+                **common,
+            )
+        kv = self.speed_constant_rpm_per_V
+        return Motor.from_constants(
+            torque_constant_Nm_per_A=self.torque_constant_Nm_per_A,  # type: ignore[arg-type]
+            resistance_ohm=self.resistance_ohm,  # type: ignore[arg-type]
+            voltage_V=self.voltage_V,  # type: ignore[arg-type]
+            speed_constant_rad_s_per_V=None if kv is None else kv * RPM,
+            **common,
+        )
 
 
 InitialPosition = Annotated[
@@ -216,9 +369,22 @@ class Scenario(_Table):
     vehicle: VehicleTable = VehicleTable()
     surface: SurfaceTable = SurfaceTable()
     drive: DriveTable = DriveTable(torques_Nm=[0.1, 0.1, 0.1, 0.1])
+    motor: MotorTable | None = None
     initial: InitialTable = InitialTable()
     #: folder of the scenario file, for relative paths (set by load_scenario)
     base_dir: str = Field(default=".", exclude=True)
+
+    #: Whether this schema uses a [motor] table; a subclass that does not (tracking) refuses
+    #: one instead of ignoring it. Subclasses that use it set USES_MOTOR = True themselves.
+    USES_MOTOR: ClassVar[bool] = True
+
+    @model_validator(mode="after")
+    def _motor_used(self) -> Scenario:
+        if self.motor is not None and not (
+            type(self) is Scenario or "USES_MOTOR" in type(self).__dict__
+        ):
+            raise ValueError("[motor] is not used by this command")
+        return self
 
     @field_validator("model")
     @classmethod
@@ -295,8 +461,49 @@ class Scenario(_Table):
         prov["overrides"] = f"scenario file: {sorted(over)}"
         return Surface(name=base.name, provenance=prov, **vals)
 
+    def build_motor(self) -> Motor | None:
+        """The [motor] table as a :class:`~mecanum.motor.Motor`, or None."""
+        return None if self.motor is None else self.motor.build()
+
+    def build_drive_command(self) -> Any:
+        """The [drive] and [motor] tables as a :class:`mecanum.drive_sim.DriveCommand`
+        (the compiled drive-train loop), or None for plain torques without a motor (the
+        plain kernel integrates those exactly as scheduled)."""
+        from .drive_modes import SpeedLoopGains
+        from .drive_sim import DriveCommand
+
+        d = self.drive
+        motor = self.build_motor()
+        if d.mode == "torque" and motor is None:
+            return None
+        times, values = d.knots()
+        gains = None
+        if d.kp_Nm_s_per_rad is not None and d.ki_Nm_per_rad is not None:
+            gains = SpeedLoopGains(d.kp_Nm_s_per_rad, d.ki_Nm_per_rad, d.feedforward)
+        elif d.mode != "torque":
+            from .drive_modes import speed_loop_gains
+
+            period = d.control_period_s or self.dt_s
+            g = speed_loop_gains(self.build_vehicle(), period, d.bandwidth_rad_s)
+            gains = SpeedLoopGains(g.kp_Nm_s_per_rad, g.ki_Nm_per_rad, d.feedforward)
+        return DriveCommand(
+            d.mode,
+            times,
+            values,
+            motor=motor,
+            control_period_s=d.control_period_s,
+            gains=gains,
+            max_wheel_speed_rad_s=d.max_wheel_speed_rad_s,
+            feedforward=d.feedforward,
+        )
+
     def build_drive(self) -> TorqueSchedule:
-        """The torque input as a :class:`~mecanum.drive.TorqueSchedule` [N m]."""
+        """The torque input as a :class:`~mecanum.drive.TorqueSchedule` [N m] (torque mode;
+        for the velocity modes see :meth:`build_drive_command`)."""
+        if self.drive.mode != "torque":
+            raise UserInputError(
+                "drive.mode", self.drive.mode, "'torque' for a torque schedule", where="scenario"
+            )
         if self.drive.schedule is not None:
             return TorqueSchedule(
                 np.array([k.t_s for k in self.drive.schedule]),

@@ -215,7 +215,11 @@ class DriveRecord:
             out["final_wheel_speed_error_rad_s"] = [float(x) for x in err]
         if self.motor is not None:
             out.update(
-                motor=self.motor.describe(),
+                # JSON has no infinity: a motor without a current limit says null
+                motor={
+                    k: (None if isinstance(v, float) and np.isinf(v) else v)
+                    for k, v in self.motor.describe().items()
+                },
                 electrical_energy_J=self.electrical_energy_J,
                 mechanical_work_J=self.mechanical_work_J,
                 copper_loss_J=self.copper_loss_J,

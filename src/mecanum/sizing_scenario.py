@@ -36,81 +36,17 @@ Speeds in rpm only at this boundary (data sheets give them so), in names that sa
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated, ClassVar, Literal
 
 from pydantic import Field, model_validator
 
-from .config import Scenario, _Table, load_scenario
-from .motor import RPM, Battery, Motor
+from .config import MotorTable, Scenario, _Table, load_scenario
 from .tracking.schema import ReferenceTable, reference_from_table
 
 Pos = Annotated[float, Field(gt=0, allow_inf_nan=False, strict=True)]
 NonNeg = Annotated[float, Field(ge=0, allow_inf_nan=False, strict=True)]
 
-_DATASHEET = ("stall_torque_Nm", "no_load_speed_rpm", "voltage_V")
-_CONSTANTS = ("torque_constant_Nm_per_A", "resistance_ohm", "voltage_V")
-
-
-class MotorTable(_Table):
-    """[motor]: one wheel's DC motor and gearbox (see :class:`mecanum.motor.Motor`)."""
-
-    stall_torque_Nm: Pos | None = None
-    no_load_speed_rpm: Pos | None = None
-    stall_current_A: Pos | None = None
-    torque_constant_Nm_per_A: Pos | None = None
-    resistance_ohm: Pos | None = None
-    speed_constant_rpm_per_V: Pos | None = None
-    voltage_V: Pos | None = None
-    current_limit_A: Pos | None = None
-    gear_ratio: Pos = 1.0
-    gear_efficiency: Annotated[float, Field(gt=0, le=1, allow_inf_nan=False, strict=True)] = 1.0
-    battery_voltage_V: Pos | None = None
-    battery_capacity_Ah: Pos | None = None
-    name: str = "motor"
-
-    @model_validator(mode="after")
-    def _one_form(self) -> MotorTable:
-        sheet = all(getattr(self, k) is not None for k in _DATASHEET)
-        const = all(getattr(self, k) is not None for k in _CONSTANTS)
-        if sheet == const:
-            raise ValueError(
-                "either stall_torque_Nm, no_load_speed_rpm and voltage_V, or "
-                "torque_constant_Nm_per_A, resistance_ohm and voltage_V"
-            )
-        if (self.battery_voltage_V is None) != (self.battery_capacity_Ah is None):
-            raise ValueError("battery_voltage_V and battery_capacity_Ah together")
-        return self
-
-    def build(self) -> Motor:
-        """The :class:`~mecanum.motor.Motor` this table describes."""
-        battery = (
-            Battery(self.battery_voltage_V, self.battery_capacity_Ah)
-            if self.battery_voltage_V is not None
-            else None
-        )
-        common = dict(
-            current_limit_A=self.current_limit_A or float("inf"),
-            gear_ratio=self.gear_ratio,
-            gear_efficiency=self.gear_efficiency,
-            battery=battery,
-            name=self.name,
-        )
-        if self.stall_torque_Nm is not None:
-            return Motor.from_stall(
-                stall_torque_Nm=self.stall_torque_Nm,
-                no_load_speed_rad_s=self.no_load_speed_rpm * RPM,
-                voltage_V=self.voltage_V,
-                stall_current_A=self.stall_current_A,
-                **common,
-            )
-        kv = self.speed_constant_rpm_per_V
-        return Motor.from_constants(
-            torque_constant_Nm_per_A=self.torque_constant_Nm_per_A,
-            resistance_ohm=self.resistance_ohm,
-            voltage_V=self.voltage_V,
-            speed_constant_rad_s_per_V=None if kv is None else kv * RPM,
-            **common,
-        )
+__all__ = ["DutyTable", "MotorTable", "SizingScenario", "load_sizing_scenario"]
 
 
 class DutyTable(_Table):
@@ -128,7 +64,7 @@ class SizingScenario(Scenario):
     (optional: without it only torques, speeds and grip are reported), ``[reference]`` and
     ``[duty]``. The torques are the unknowns, so ``[drive]`` and ``[initial]`` are refused."""
 
-    motor: MotorTable | None = None
+    USES_MOTOR: ClassVar[bool] = True
     reference: ReferenceTable = ReferenceTable(type="line", length_m=10.0)
     duty: DutyTable = DutyTable()
 

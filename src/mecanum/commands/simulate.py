@@ -51,18 +51,20 @@ def run_simulate(
     library = load_surface_library(surfaces) if surfaces else None
     vehicle = sc.build_vehicle()
     surface = sc.build_surface(library)
+    drive_cmd = _drive_command(sc, method)  # drive train: [drive] mode and [motor]
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         # a diverging run overflows; it is reported below as one line, not as warnings
         warnings.simplefilter("ignore", RuntimeWarning)
-        traj = simulate(
+        run = simulate if drive_cmd is None else _drive_runner(drive_cmd)
+        traj = run(
             vehicle,
             surface,
-            sc.build_drive(),
+            sc.build_drive() if drive_cmd is None else drive_cmd,
             sc.duration_s,
             sc.dt_s,
             model=sc.model,
             initial=sc.initial_state(),
-            method=method,
+            **({"method": method} if drive_cmd is None else {}),
             record_every=sc.record_every,
             check_validity=False,  # said below, as one line each
             **sc.model_options(),
@@ -77,11 +79,16 @@ def run_simulate(
     summary["surface"] = surface.describe()
     summary["provenance"] = {"vehicle": vehicle.provenance, "surface": surface.provenance}
     summary["software"] = {"mecanum": __version__}
+    drive_record = traj.meta.get("drive")
+    if drive_record is not None:
+        summary["drive"] = drive_record.summary()
     with staged_output_dir(out, command="simulate") as stage:
         traj.to_csv(stage / "trajectory.csv")
         if parquet:
             traj.to_parquet(stage / "trajectory.parquet")
         atomic_write_json(stage / "summary.json", summary)
+        if drive_record is not None:
+            _write_drive_csv(stage / "drive.csv", drive_record)
         label = sc.title or scenario_path.stem
         save(
             plot_speeds(traj, f"Fig. 5 - speeds vs time: {label} ({sc.model} model)"),
@@ -98,6 +105,38 @@ def run_simulate(
     for _, text in messages(summary):
         Console(stderr=True).print(f"warning: {text}", highlight=False, soft_wrap=True)
     return summary
+
+
+def _drive_command(sc, method: str):
+    """The scenario's drive train (None: plain torques, the plain kernel); the compiled
+    drive loop is a fixed-step run, so ``--method reference`` is refused with it."""
+    from ..errors import UserInputError
+
+    cmd = sc.build_drive_command()
+    if cmd is not None and method != "rk4":
+        raise UserInputError(
+            "--method", method, "rk4 with a drive train ([drive] mode or [motor] given)"
+        )
+    return cmd
+
+
+def _drive_runner(cmd):
+    """simulate()'s call shape for a drive-train run (:func:`mecanum.simulate_drive`)."""
+    from ..drive_sim import simulate_drive
+
+    def run(vehicle, surface, _cmd, duration_s, dt_s, **kw):
+        return simulate_drive(vehicle, surface, cmd, duration_s, dt_s, **kw)
+
+    return run
+
+
+def _write_drive_csv(path: Path, record) -> None:
+    """drive.csv: commanded vs actual wheel speeds, clips, current, power, energy, SOC."""
+    import pandas as pd
+
+    from ..io import atomic_write_text
+
+    atomic_write_text(path, pd.DataFrame(record.to_columns()).to_csv(index=False))
 
 
 def _print_summary(summary: dict, out: Path) -> None:
@@ -131,6 +170,8 @@ def _print_summary(summary: dict, out: Path) -> None:
         table.add_row(key, fmt(summary.get(key)))
     Console().print(table)
     Console().print(f"wrote {out}/trajectory.csv, summary.json, speeds.png, path.png, wheels.png")
+    for note in (summary.get("drive") or {}).get("notes", []):
+        Console().print(f"note: {note}", highlight=False, soft_wrap=True)
 
 
 def register(app: typer.Typer) -> None:

@@ -118,15 +118,17 @@ def _current(m, w, c):
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
-def _control(t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd):
+def _control(t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat):
     """The torque command of one control instant (PI modes) or one step (torque mode),
-    written to mcmd (4,); commanded wheel speeds to wcmd. Returns the twist scale."""
+    written to mcmd (4,); commanded wheel speeds to wcmd; csat (4,): the PI output was
+    clipped at this instant. Returns the twist scale."""
     mode = c[C_MODE]
     if mode == MODE_TORQUE:
         a0, a1, a2, a3 = _torques4_side(t + 0.5 * dt, cmd_t, cmd_v, 0, False)
         mcmd[0], mcmd[1], mcmd[2], mcmd[3] = a0, a1, a2, a3
         for i in range(4):
             wcmd[i] = np.nan
+            csat[i] = False
         return 1.0
     a0, a1, a2, a3 = _torques4_side(t, cmd_t, cmd_v, 0, False)
     scale = 1.0
@@ -154,6 +156,7 @@ def _control(t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd):
         if not sat:
             integral[i] += e * period
         mcmd[i] = clipped
+        csat[i] = sat
     return scale
 
 
@@ -216,6 +219,7 @@ def drive_loop_noslip(
     m = np.zeros(4)
     cur = np.zeros(4)
     sat = np.zeros(4, dtype=np.bool_)
+    csat = np.zeros(4, dtype=np.bool_)
     acc = np.zeros((4, 4))
     n_sub = int(c[C_NSUB])
     scale = 1.0
@@ -228,9 +232,10 @@ def drive_loop_noslip(
         t = n * dt
         _noslip_rates(s, p, rates)
         if c[C_MODE] == MODE_TORQUE or n % n_sub == 0:
-            scale = _control(t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd)
+            scale = _control(t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat)
         for i in range(4):
             m[i], sat[i] = clip_torque(mcmd[i], rates[i], c)
+            sat[i] = sat[i] or csat[i]  # a PI output clipped at its instant stays flagged
             knot_m[0, 0, i] = m[i]
         held = rk4_step_events(s, t, dt, knot_t, knot_m, 0, p, nxt)[1]
         _noslip_rates(nxt, p, rates1)
@@ -270,6 +275,7 @@ def drive_loop_slip(
     m = np.zeros(4)
     cur = np.zeros(4)
     sat = np.zeros(4, dtype=np.bool_)
+    csat = np.zeros(4, dtype=np.bool_)
     acc = np.zeros((4, 4))
     n_sub = int(c[C_NSUB])
     scale = 1.0
@@ -283,9 +289,10 @@ def drive_loop_slip(
         for i in range(4):
             rates[i] = s[6 + i]
         if c[C_MODE] == MODE_TORQUE or n % n_sub == 0:
-            scale = _control(t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd)
+            scale = _control(t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat)
         for i in range(4):
             m[i], sat[i] = clip_torque(mcmd[i], rates[i], c)
+            sat[i] = sat[i] or csat[i]  # a PI output clipped at its instant stays flagged
             knot_m[0, 0, i] = m[i]
         slip_step(s, t, dt, knot_t, knot_m, 0, p, nxt, held4, ws)
         for i in range(4):
