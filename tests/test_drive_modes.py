@@ -269,7 +269,7 @@ def test_drive_examples_run_and_log_the_drive_train(name, tmp_path) -> None:
         assert drive["saturation"]["wheel_1"]["intervals_s"][0][0] == 0.0
         assert drive["peak_current_A"] == pytest.approx(1.0)
         assert 0.99 < csv["state_of_charge"].iloc[-1] < 1.0
-    elif name == "drive_twist.toml":  # the 2.5 m/s knot is beyond the wheels: flagged
+    elif name == "drive_twist.toml":  # the 1.5 m/s knot is beyond the wheel limit: flagged
         assert drive["twist_scaled"] and drive["notes"]
     else:  # the motor's no-load speed holds the torque drive back
         assert all(drive["saturation"][f"wheel_{i}"]["saturated"] for i in range(1, 5))

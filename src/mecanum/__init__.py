@@ -25,6 +25,10 @@ _LAZY = {
     "WheelVelocityDrive": "drive_modes",
     "TwistDrive": "drive_modes",
     "speed_loop_gains": "drive_modes",
+    "simulate_drive": "drive_sim",
+    "DriveCommand": "drive_sim",
+    "DriveRecord": "drive_sim",
+    "load_vehicle_file": "config",
     "inverse_dynamics": "inverse",
     "size_motor": "sizing",
     # reference paths

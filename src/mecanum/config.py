@@ -98,9 +98,15 @@ Torque = Annotated[float, Field(ge=-1e3, le=1e3, allow_inf_nan=False)]
 
 
 class VehicleTable(_Table):
-    """[vehicle]: a preset and overrides (SI units, angles in degrees)."""
+    """[vehicle]: a preset or a vehicle file, and overrides (SI units, angles in degrees).
 
-    preset: Literal["paper-table-1"] = "paper-table-1"
+    Without ``preset`` and ``file`` the keys not given are taken from the paper's vehicle
+    and listed as inherited (:func:`mecanum.vehicle.inherited_keys`); ``file`` is a vehicle
+    file (``name`` plus a [vehicle] table) relative to the scenario.
+    """
+
+    preset: Literal["paper-table-1"] | None = None
+    file: str | None = None
     roller_angle_deg: float | list[float] | None = None
     mass_kg: Mass | None = None
     wheel_mass_kg: WheelMass | None = None
@@ -113,6 +119,12 @@ class VehicleTable(_Table):
     yaw_inertia_kgm2: Inertia | None = None
     wheel_spin_inertia_kgm2: float | list[float] | None = None
     wheel_load_N: float | list[float] | None = None
+
+    @model_validator(mode="after")
+    def _one_base(self) -> VehicleTable:
+        if self.preset is not None and self.file is not None:
+            raise ValueError("preset or file, not both")
+        return self
 
     @field_validator("roller_angle_deg")
     @classmethod
@@ -427,7 +439,7 @@ class Scenario(_Table):
         ``wheel_load_N`` the load is the preset's (paper Table 1, 16.17 N) unless the mass
         was changed, then the static m g / 4.
         """
-        return build_vehicle(self.vehicle)
+        return build_vehicle(self.vehicle, self.base_dir)
 
     def build_surface(self, library: dict[str, Surface] | None = None) -> Surface:
         """The surface: preset (or library entry), overridden by the keys given."""
@@ -522,21 +534,112 @@ class Scenario(_Table):
         return {name: getattr(self, field_) for name, field_ in options.items()}
 
 
-def build_vehicle(table: VehicleTable) -> Vehicle:
-    """Vehicle from a [vehicle] table (see :meth:`Scenario.build_vehicle`)."""
+#: The preset a [vehicle] table without preset or file takes its missing keys from.
+DEFAULT_VEHICLE_PRESET = "paper-table-1"
+
+
+def _used_keys(given: dict[str, Any]) -> set[str]:
+    """The vehicle keys a build uses when ``given`` are given (the others are computed)."""
+    used = {"mass_kg", "wheel_radius_m", "half_wheelbase_m", "half_track_m"}
+    if "wheel_mass_kg" not in given:  # else J1 = m_w R^2 / 2 is computed
+        used.add("wheel_spin_inertia_kgm2")
+    if "mass_kg" not in given:
+        used.add("wheel_load_N")
+    if "yaw_inertia_kgm2" not in given:
+        used |= {"body_length_m", "body_width_m", "wheel_mass_kg", "wheel_width_m"}
+    return used
+
+
+def build_vehicle(table: VehicleTable, base_dir: str | Path = ".") -> Vehicle:
+    """Vehicle from a [vehicle] table (see :meth:`Scenario.build_vehicle`): the preset's or
+    the vehicle file's values, overridden by the keys given. Without preset and file the
+    keys used but not given come from :data:`DEFAULT_VEHICLE_PRESET` and are marked
+    "inherited" in the provenance."""
+    given = table.model_dump(exclude_none=True, exclude={"preset", "file"})
+    source = "scenario file"
+    preset = table.preset
+    name = preset
+    file_given: dict[str, Any] = {}
+    if table.file is not None:
+        path = Path(table.file)
+        if not path.is_absolute():
+            path = Path(base_dir) / path
+        ftable, fname = read_vehicle_file(path)
+        if ftable.file is not None:
+            raise UserInputError("vehicle.file", table.file, "a vehicle file without a file key")
+        file_given = ftable.model_dump(exclude_none=True, exclude={"preset", "file"})
+        preset = ftable.preset
+        name = fname
     base = {k: v for k, (v, _) in PAPER_TABLE_1.items()}
     prov = {k: why for k, (_, why) in PAPER_TABLE_1.items()}
-    given = table.model_dump(exclude_none=True, exclude={"preset"})
+    all_given = {**file_given, **given}
+    for k in file_given:
+        prov[k] = f"vehicle file {table.file}"
     for k in given:
-        prov[k] = "scenario file"
-    p = {**base, **given}
-    if "wheel_load_N" not in given and "mass_kg" in given:
+        prov[k] = source
+    p = {**base, **all_given}
+    if preset is None:
+        for k in _used_keys(all_given) - set(all_given):
+            prov[k] = f"inherited from preset {DEFAULT_VEHICLE_PRESET} ({prov[k]})"
+        # what make_vehicle computes or defaults to is not inherited: 45 deg rollers, the
+        # spin inertia of the given wheel mass
+        if "roller_angle_deg" not in all_given:
+            p["roller_angle_deg"] = None
+            prov.pop("roller_angle_deg", None)
+        if "wheel_spin_inertia_kgm2" not in all_given and "wheel_mass_kg" in all_given:
+            p["wheel_spin_inertia_kgm2"] = None
+            prov.pop("wheel_spin_inertia_kgm2", None)
+    if "wheel_load_N" not in all_given and "mass_kg" in all_given:
         p["wheel_load_N"] = p["mass_kg"] * G_STANDARD / 4.0
-        prov["wheel_load_N"] = "static m g / 4 (computed from the scenario's mass)"
-    if "yaw_inertia_kgm2" not in given:
+        prov["wheel_load_N"] = "computed: static m g / 4 from the given mass"
+    if "yaw_inertia_kgm2" not in all_given:
         prov.pop("yaw_inertia_kgm2", None)
-    name = table.preset if not given else f"{table.preset} (modified)"
-    return vehicle_from_table(p, prov, name=name)
+    label = name or DEFAULT_VEHICLE_PRESET
+    if given or (name is None and all_given):
+        label = f"{label} (modified)"
+    return vehicle_from_table(p, prov, name=label)
+
+
+def read_vehicle_file(path: str | Path) -> tuple[VehicleTable, str]:
+    """A vehicle file's [vehicle] table and its ``name`` (default: the file's stem)."""
+    from .io import read_text_input
+
+    path = Path(path)
+    text = read_text_input(path, "vehicle file")
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise UserInputError("vehicle file", path.name, f"valid TOML ({e})") from None
+    if "vehicle" not in data:
+        raise UserInputError("[vehicle]", "missing", "a [vehicle] table", where=path.name)
+    try:
+        f = _VehicleFile.model_validate(data)
+    except ValidationError as err:
+        raise validation_to_user_error(err, path.name, _VehicleFile) from None
+    name = f.name if f.name is not None else path.stem
+    if not name.strip():
+        raise UserInputError("name", name, "a text label", where=path.name)
+    return f.vehicle, name
+
+
+class _VehicleFile(_Table):
+    """Schema of a vehicle file (for error messages)."""
+
+    name: str | None = None
+    vehicle: VehicleTable
+
+
+def load_vehicle_file(path: str | Path) -> Vehicle:
+    """A :class:`~mecanum.vehicle.Vehicle` from a vehicle file (TOML: ``name`` plus a
+    [vehicle] table with the keys of a scenario's [vehicle] table; relative ``file`` keys
+    are not allowed inside). Every mistake is one :class:`UserInputError`."""
+    table, name = read_vehicle_file(path)
+    if table.file is not None:
+        raise UserInputError("vehicle.file", table.file, "no file key inside a vehicle file")
+    v = build_vehicle(table, Path(path).parent)
+    from dataclasses import replace
+
+    return replace(v, name=name)
 
 
 S = TypeVar("S", bound=Scenario)

@@ -205,29 +205,127 @@ def box_yaw_inertia(
     return j0 + 4.0 * (j2 + wheel_mass_kg * (half_wheelbase_m**2 + half_track_m**2))
 
 
+#: Default roller angle of :func:`make_vehicle` [deg]: the usual Mecanum wheel.
+DEFAULT_ROLLER_ANGLE_DEG = 45.0
+
+
 def make_vehicle(
     *,
     mass_kg: float,
     wheel_radius_m: float,
     half_wheelbase_m: float,
     half_track_m: float,
-    yaw_inertia_kgm2: float,
-    wheel_spin_inertia_kgm2: float | np.ndarray,
-    roller_angle_rad: float | np.ndarray,
+    body_length_m: float | None = None,
+    body_width_m: float | None = None,
+    wheel_mass_kg: float | None = None,
+    wheel_width_m: float | None = None,
+    roller_angle_deg: float | np.ndarray | None = None,
+    roller_angle_rad: float | np.ndarray | None = None,
+    yaw_inertia_kgm2: float | None = None,
+    wheel_spin_inertia_kgm2: float | np.ndarray | None = None,
     wheel_load_N: float | np.ndarray | None = None,
     name: str = "vehicle",
     provenance: dict[str, str] | None = None,
 ) -> Vehicle:
-    """Build a symmetric four-wheel vehicle in the paper's layout.
+    """A symmetric four-wheel vehicle in the paper's layout from its dimensions (SI units).
 
-    ``roller_angle_rad``, ``wheel_spin_inertia_kgm2`` and ``wheel_load_N`` take one value
-    or four (wheels 1..4). Without a load, the static load m g / 4 is used [N].
+    Inertias are computed unless given:
+
+    * yaw inertia I_C by paper eq. 14 from a uniform box body (``body_length_m`` x
+      ``body_width_m``, mass ``mass_kg`` - 4 ``wheel_mass_kg``) and disc wheels of width
+      ``wheel_width_m`` (:func:`box_yaw_inertia`);
+    * spin inertia J1 = m_w R^2 / 2 of each wheel as a uniform disc (our choice).
+
+    ``roller_angle_deg`` (default 45) or ``roller_angle_rad`` (not both), the spin inertias
+    and the loads take one value or four (wheels 1..4). Without a load, the static m g / 4
+    [N]. The vehicle's provenance says for every computed value how it was computed, and
+    "given" (or the caller's text) for the others.
     """
     rho = require_positive("half_wheelbase_m", half_wheelbase_m)
     l_ = require_positive("half_track_m", half_track_m)
     require_positive("mass_kg", mass_kg)
+    r = require_positive("wheel_radius_m", wheel_radius_m)
+    prov = dict(provenance or {})
+    for key, value in (
+        ("mass_kg", mass_kg),
+        ("wheel_radius_m", wheel_radius_m),
+        ("half_wheelbase_m", half_wheelbase_m),
+        ("half_track_m", half_track_m),
+        ("body_length_m", body_length_m),
+        ("body_width_m", body_width_m),
+        ("wheel_mass_kg", wheel_mass_kg),
+        ("wheel_width_m", wheel_width_m),
+        ("yaw_inertia_kgm2", yaw_inertia_kgm2),
+        ("wheel_spin_inertia_kgm2", wheel_spin_inertia_kgm2),
+        ("wheel_load_N", wheel_load_N),
+    ):
+        if value is not None:
+            prov.setdefault(key, "given")
+    if roller_angle_deg is not None and roller_angle_rad is not None:
+        raise UserInputError(
+            "roller_angle_rad", roller_angle_rad, "not together with roller_angle_deg (give one)"
+        )
+    if roller_angle_rad is None:
+        if roller_angle_deg is None:
+            roller_angle_deg = DEFAULT_ROLLER_ANGLE_DEG
+            prov.setdefault("roller_angle_deg", "default 45 deg (the usual Mecanum wheel)")
+        else:
+            prov.setdefault("roller_angle_deg", "given")
+        roller_angle_rad = np.radians(np.asarray(roller_angle_deg, dtype=float))
+    else:
+        prov.setdefault("roller_angle_deg", "given (in radians)")
+    if wheel_mass_kg is not None:
+        require_nonnegative("wheel_mass_kg", wheel_mass_kg)
+    if wheel_spin_inertia_kgm2 is None:
+        if wheel_mass_kg is None:
+            raise UserInputError(
+                "wheel_spin_inertia_kgm2", None, "a value, or wheel_mass_kg to compute it"
+            )
+        wheel_spin_inertia_kgm2 = 0.5 * wheel_mass_kg * r**2
+        prov["wheel_spin_inertia_kgm2"] = (
+            f"computed: J1 = m_w R^2 / 2 = {wheel_spin_inertia_kgm2:.6g} kg m^2 (uniform disc "
+            "of the wheel's mass and radius; our choice)"
+        )
+    if yaw_inertia_kgm2 is None:
+        missing = [
+            k
+            for k, v in (
+                ("body_length_m", body_length_m),
+                ("body_width_m", body_width_m),
+                ("wheel_mass_kg", wheel_mass_kg),
+                ("wheel_width_m", wheel_width_m),
+            )
+            if v is None
+        ]
+        if missing:
+            raise UserInputError(
+                "yaw_inertia_kgm2", None, f"a value, or {', '.join(missing)} to compute it"
+            )
+        body = mass_kg - 4.0 * wheel_mass_kg  # type: ignore[operator]
+        if body <= 0:
+            raise UserInputError(
+                "mass_kg",
+                mass_kg,
+                f"> 4 x wheel_mass_kg = {4 * wheel_mass_kg}",  # type: ignore[operator]
+            )
+        yaw_inertia_kgm2 = box_yaw_inertia(
+            body,
+            body_length_m,
+            body_width_m,
+            wheel_mass_kg,
+            r,
+            wheel_width_m,
+            rho,
+            l_,  # type: ignore[arg-type]
+        )
+        prov["yaw_inertia_kgm2"] = (
+            f"computed: paper eq. 14 = {yaw_inertia_kgm2:.6g} kg m^2 with a box body of "
+            f"{body:g} kg (total minus the wheels), {body_length_m:g} x {body_width_m:g} m, "
+            "and disc wheels (J2 = m_w (3R^2 + w^2)/12): our modelling choice"
+        )
     if wheel_load_N is None:
         wheel_load_N = mass_kg * G_STANDARD / 4.0
+        prov.setdefault("wheel_load_N", "computed: static m g / 4")
     deltas = np.broadcast_to(np.asarray(roller_angle_rad, dtype=float), (4,))
     j1 = np.broadcast_to(np.asarray(wheel_spin_inertia_kgm2, dtype=float), (4,))
     loads = np.broadcast_to(np.asarray(wheel_load_N, dtype=float), (4,))
@@ -236,7 +334,7 @@ def make_vehicle(
         Wheel(
             x_m=float(x),
             y_m=float(y),
-            radius_m=float(wheel_radius_m),
+            radius_m=float(r),
             spin_inertia_kgm2=float(j1[i]),
             roller_angle_rad=float(deltas[i]),
             handedness=HANDEDNESS[i],
@@ -249,8 +347,19 @@ def make_vehicle(
         mass_kg=float(mass_kg),
         yaw_inertia_kgm2=float(yaw_inertia_kgm2),
         name=name,
-        provenance=dict(provenance or {}),
+        provenance=prov,
     )
+
+
+def computed_values(vehicle: Vehicle) -> list[str]:
+    """The parameters of ``vehicle`` that were computed, not given (from its provenance)."""
+    return sorted(k for k, v in vehicle.provenance.items() if v.startswith("computed"))
+
+
+def inherited_keys(vehicle: Vehicle) -> list[str]:
+    """The parameters ``vehicle`` took from a preset it did not name (from its provenance;
+    a [vehicle] table without a preset that did not give every key)."""
+    return sorted(k for k, v in vehicle.provenance.items() if v.startswith("inherited"))
 
 
 # ---- the paper's vehicle ---------------------------------------------------------------
@@ -284,51 +393,41 @@ PAPER_TABLE_1: dict[str, tuple[float, str]] = {
 }
 
 
+#: Keys of a vehicle table (:func:`vehicle_from_table`, the scenario's [vehicle] table and
+#: a vehicle file), SI units, angles in degrees.
+VEHICLE_KEYS = (
+    "mass_kg",
+    "wheel_radius_m",
+    "half_wheelbase_m",
+    "half_track_m",
+    "body_length_m",
+    "body_width_m",
+    "wheel_mass_kg",
+    "wheel_width_m",
+    "roller_angle_deg",
+    "yaw_inertia_kgm2",
+    "wheel_spin_inertia_kgm2",
+    "wheel_load_N",
+)
+
+
 def vehicle_from_table(
     params: dict[str, Any], provenance: dict[str, str], name: str = "vehicle"
 ) -> Vehicle:
-    """A vehicle from a flat parameter table with the keys of :data:`PAPER_TABLE_1`.
-
-    ``yaw_inertia_kgm2`` may be absent: it is then computed by paper eq. 14 from a box body
-    (total mass minus the four wheels) and disc wheels (:func:`box_yaw_inertia`). Angles in
-    ``roller_angle_deg`` (one or four), SI units otherwise.
-    """
-    p = dict(params)
-    prov = dict(provenance)
-    if p.get("yaw_inertia_kgm2") is None:
+    """A vehicle from a flat parameter table with the keys of :data:`VEHICLE_KEYS` (others,
+    such as the paper's roller count, are ignored): :func:`make_vehicle` with degrees.
+    Absent inertias are computed (see there)."""
+    p = {k: params.get(k) for k in VEHICLE_KEYS}
+    for k in ("roller_angle_deg", "wheel_spin_inertia_kgm2", "wheel_load_N"):
+        if p[k] is not None:
+            p[k] = np.asarray(p[k], dtype=float)
+    if p["yaw_inertia_kgm2"] is None and p["wheel_mass_kg"] is not None:
         body = p["mass_kg"] - 4.0 * p["wheel_mass_kg"]
         if body <= 0:
             raise UserInputError(
                 "vehicle.mass_kg", p["mass_kg"], f"> 4 x wheel_mass_kg = {4 * p['wheel_mass_kg']}"
             )
-        p["yaw_inertia_kgm2"] = box_yaw_inertia(
-            body,
-            p["body_length_m"],
-            p["body_width_m"],
-            p["wheel_mass_kg"],
-            p["wheel_radius_m"],
-            p["wheel_width_m"],
-            p["half_wheelbase_m"],
-            p["half_track_m"],
-        )
-        prov.setdefault(
-            "yaw_inertia_kgm2",
-            f"paper eq. 14 with a box body of {body:g} kg (total minus the wheels), "
-            f"{p['body_length_m']:g} x {p['body_width_m']:g} m, and disc wheels "
-            "(J2 = m_w (3R^2 + w^2)/12): our modelling choice",
-        )
-    return make_vehicle(
-        mass_kg=p["mass_kg"],
-        wheel_radius_m=p["wheel_radius_m"],
-        half_wheelbase_m=p["half_wheelbase_m"],
-        half_track_m=p["half_track_m"],
-        yaw_inertia_kgm2=p["yaw_inertia_kgm2"],
-        wheel_spin_inertia_kgm2=np.asarray(p["wheel_spin_inertia_kgm2"], dtype=float),
-        roller_angle_rad=np.radians(np.asarray(p["roller_angle_deg"], dtype=float)),
-        wheel_load_N=np.asarray(p["wheel_load_N"], dtype=float),
-        name=name,
-        provenance=prov,
-    )
+    return make_vehicle(**p, name=name, provenance=provenance)
 
 
 def paper_table_1(roller_angle_deg: float | np.ndarray = 45.0) -> Vehicle:

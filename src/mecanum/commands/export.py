@@ -28,10 +28,9 @@ def export_mjcf(
     from ..io import atomic_write_text
     from ..surface import surface_preset
     from ..validate.mjcf import CONTACT_SETTINGS, RollerDesign, build_mjcf
-    from ..vehicle import vehicle_preset
-    from .options import parse_angle_set_deg, parse_angles_deg
+    from .options import parse_angle_set_deg, parse_angles_deg, resolve_vehicle
 
-    vehicle = vehicle_preset(vehicle_name)
+    vehicle = resolve_vehicle(vehicle_name, "VEHICLE")
     if roller_angle_deg is not None:
         parts = [p for p in str(roller_angle_deg).replace(",", " ").split() if p]
         if len(parts) == 4:
@@ -69,12 +68,11 @@ def export_ros2(vehicle_name: str, out: Path, controller_name: str) -> Path:
     committed as a whole; returns the file's path."""
     from ..io import staged_output_dir
     from ..ros2 import mecanum_drive_controller_params, write_ros2_params
-    from ..vehicle import vehicle_preset
-    from .options import output_dir
+    from .options import output_dir, resolve_vehicle
 
     out = output_dir(str(out))
     params = mecanum_drive_controller_params(
-        vehicle_preset(vehicle_name), controller_name=controller_name
+        resolve_vehicle(vehicle_name, "VEHICLE"), controller_name=controller_name
     )
     name = f"{controller_name}.yaml"
     with staged_output_dir(out) as stage:
@@ -90,7 +88,9 @@ def register(app: typer.Typer) -> None:
 
     @export.command("mjcf", short_help="Roller-level MuJoCo model (MJCF) of a vehicle preset.")
     def mjcf_cmd(
-        vehicle: Annotated[str, typer.Argument(help="Vehicle preset, e.g. paper-table-1.")],
+        vehicle: Annotated[
+            str, typer.Argument(help="Vehicle preset (paper-table-1) or vehicle file (.toml).")
+        ],
         out: Annotated[Path, typer.Option("--out", "-o", help="Output MJCF file (.xml).")],
         roller_angle_deg: Annotated[
             Optional[str],  # noqa: UP045 - typer needs Optional
@@ -117,7 +117,9 @@ def register(app: typer.Typer) -> None:
 
     @export.command("ros2", short_help="mecanum_drive_controller parameters (ROS 2) of a vehicle.")
     def ros2_cmd(
-        vehicle: Annotated[str, typer.Argument(help="Vehicle preset, e.g. paper-table-1.")],
+        vehicle: Annotated[
+            str, typer.Argument(help="Vehicle preset (paper-table-1) or vehicle file (.toml).")
+        ],
         out: Annotated[Path, typer.Option("--out", "-o", help="Output folder.")],
         controller_name: Annotated[
             str, typer.Option(help="Name of the controller in the parameter file.")

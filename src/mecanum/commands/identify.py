@@ -7,7 +7,6 @@ from typing import Annotated
 
 import typer
 
-from ..errors import UserInputError
 from .options import OUT_HELP, output_dir
 
 #: Width of the terminal table (characters; the issue's bound, our choice for 100-column
@@ -34,13 +33,11 @@ def run_identify(
     """
     from ..identify import identify, load_trials, rich_table, surface_library, write_outputs
     from ..identify.identifiability import print_warnings
-    from ..vehicle import VEHICLE_PRESETS, vehicle_preset
+    from .options import resolve_vehicle
 
-    if vehicle not in VEHICLE_PRESETS:
-        raise UserInputError("--vehicle", vehicle, "one of " + ", ".join(sorted(VEHICLE_PRESETS)))
+    veh = resolve_vehicle(vehicle)
     data = Path(data)
     out = output_dir(str(out))
-    veh = vehicle_preset(vehicle)
     trials = load_trials(data)
     with print_warnings():
         estimates = identify(trials, vehicle=veh, printed_form=printed_sin, require_ci=require_ci)
@@ -107,8 +104,9 @@ def register(app: typer.Typer) -> None:
             str,
             typer.Option(
                 "--vehicle",
-                metavar="[paper-table-1]",
-                help="Test vehicle preset (mass, wheel loads) for the coast-down fits.",
+                metavar="PRESET|FILE.toml",
+                help="Test vehicle (mass, wheel loads) for the coast-down fits: a preset "
+                "name or a vehicle file.",
             ),
         ] = "paper-table-1",
         require_ci: Annotated[

@@ -68,9 +68,9 @@ def run_identify_log(
     from ..identify.identifiability import print_warnings
     from ..identify.log_fit import identify_log
     from ..surface import SURFACE_PRESETS
-    from ..vehicle import vehicle_preset
+    from .options import resolve_vehicle
 
-    veh = vehicle_preset(vehicle)
+    veh = resolve_vehicle(vehicle)
     if not re.fullmatch(r"[A-Za-z0-9_-]+", surface):
         raise UserInputError("--surface", surface, "a name of letters, digits, '_' or '-'")
     if adhesion_from not in SURFACE_PRESETS:
@@ -143,7 +143,12 @@ def register(app: typer.Typer) -> None:
             ),
         ],
         vehicle: Annotated[
-            str, typer.Option("--vehicle", help="The logging vehicle (preset name).")
+            str,
+            typer.Option(
+                "--vehicle",
+                metavar="PRESET|FILE.toml",
+                help="The logging vehicle: a preset name or a vehicle file.",
+            ),
         ] = "paper-table-1",
         surface: Annotated[
             str, typer.Option("--surface", help="Name of the floor in the outputs.")

@@ -158,3 +158,66 @@ def parse_angle_set_deg(spec: str) -> tuple[float, float, float, float]:
     if len(vals) != 4:
         raise UserInputError("--angle-set", spec, "four angles (wheels 1..4), e.g. 40,45,45,40")
     return tuple(check_roller_angle_deg("--angle-set", v, spec) for v in vals)  # type: ignore[return-value]
+
+
+# ---- the vehicle of a command ---------------------------------------------------------------
+VEHICLE_HELP = (
+    "Vehicle: a preset name (paper-table-1) or a vehicle file (TOML: name plus a [vehicle] "
+    "table, see docs/own_robot.md)."
+)
+
+
+def _is_vehicle_file(spec: str) -> bool:
+    return spec.endswith(".toml") or Path(spec).exists()
+
+
+def _check_vehicle_spec(spec: str, option: str) -> str:
+    from ..vehicle import VEHICLE_PRESETS
+
+    if spec in VEHICLE_PRESETS:
+        return spec
+    if not _is_vehicle_file(spec):
+        raise UserInputError(
+            option,
+            spec,
+            f"a vehicle file (.toml) or a preset: {', '.join(sorted(VEHICLE_PRESETS))}",
+        )
+    if not Path(spec).is_file():
+        raise UserInputError(option, spec, "an existing vehicle file (.toml) or a preset name")
+    return spec
+
+
+def resolve_vehicle(spec: str | None, option: str = "--vehicle", default: str = "paper-table-1"):
+    """The :class:`~mecanum.vehicle.Vehicle` a command's ``--vehicle`` names: a preset name
+    or a vehicle file (:func:`mecanum.config.load_vehicle_file`). One resolver for every
+    command; a bad value is one :class:`UserInputError` naming ``option``."""
+    from ..config import load_vehicle_file
+    from ..vehicle import vehicle_preset
+
+    s = _check_vehicle_spec(default if spec is None else str(spec), option)
+    if not _is_vehicle_file(s):
+        return vehicle_preset(s)
+    return load_vehicle_file(s)
+
+
+def vehicle_table(spec: str, option: str = "--vehicle"):
+    """A scenario [vehicle] table that stands for ``--vehicle`` (a preset, or the vehicle
+    file by its absolute path), to replace a scenario's own table."""
+    from ..config import VehicleTable
+
+    s = _check_vehicle_spec(str(spec), option)
+    if _is_vehicle_file(s):
+        resolve_vehicle(s, option)  # every mistake in the file surfaces here
+        return VehicleTable(file=str(Path(s).resolve()))
+    return VehicleTable(preset=s)  # type: ignore[arg-type]
+
+
+def inherited_vehicle_note(vehicle) -> str | None:
+    """One line listing the keys a vehicle inherited from the default preset, or None."""
+    from ..config import DEFAULT_VEHICLE_PRESET
+    from ..vehicle import inherited_keys
+
+    keys = inherited_keys(vehicle)
+    if not keys:
+        return None
+    return f"[vehicle] names no preset; inherited from {DEFAULT_VEHICLE_PRESET}: {', '.join(keys)}"

@@ -8,7 +8,16 @@ from typing import Annotated, Optional
 
 import typer
 
-from .options import OUT_HELP, check_choice, choices, model_names, output_dir
+from .options import (
+    OUT_HELP,
+    VEHICLE_HELP,
+    check_choice,
+    choices,
+    inherited_vehicle_note,
+    model_names,
+    output_dir,
+    vehicle_table,
+)
 
 METHODS = ("rk4", "reference")
 
@@ -21,6 +30,7 @@ def run_simulate(
     method: str = "rk4",
     parquet: bool = False,
     quiet: bool = False,
+    vehicle_spec: str | None = None,
 ) -> dict:
     """Run one scenario and write DIR/trajectory.csv, summary.json and PNG plots.
 
@@ -48,6 +58,8 @@ def run_simulate(
     sc = load_scenario(scenario_path)
     if model is not None:
         sc = sc.model_copy(update={"model": model})
+    if vehicle_spec is not None:  # --vehicle replaces the scenario's [vehicle] table
+        sc = sc.model_copy(update={"vehicle": vehicle_table(vehicle_spec)})
     library = load_surface_library(surfaces) if surfaces else None
     vehicle = sc.build_vehicle()
     surface = sc.build_surface(library)
@@ -79,6 +91,9 @@ def run_simulate(
     summary["surface"] = surface.describe()
     summary["provenance"] = {"vehicle": vehicle.provenance, "surface": surface.provenance}
     summary["software"] = {"mecanum": __version__}
+    from ..vehicle import inherited_keys
+
+    summary["vehicle_inherited_keys"] = inherited_keys(vehicle)
     drive_record = traj.meta.get("drive")
     if drive_record is not None:
         summary["drive"] = drive_record.summary()
@@ -102,6 +117,9 @@ def run_simulate(
 
     from ..validity import messages
 
+    note = inherited_vehicle_note(vehicle)
+    if note and not quiet:
+        Console(stderr=True).print(f"note: {note}", highlight=False, soft_wrap=True)
     for _, text in messages(summary):
         Console(stderr=True).print(f"warning: {text}", highlight=False, soft_wrap=True)
     return summary
@@ -200,9 +218,13 @@ def register(app: typer.Typer) -> None:
             ),
         ] = "rk4",
         parquet: Annotated[bool, typer.Option(help="Also write trajectory.parquet.")] = False,
+        vehicle: Annotated[
+            Optional[str],  # noqa: UP045
+            typer.Option("--vehicle", metavar="PRESET|FILE.toml", help=VEHICLE_HELP),
+        ] = None,
     ) -> None:
         """Simulate one scenario: writes OUT/trajectory.csv (t, X, Y, psi, vx, vy, omega,
         phi_dot_1..4, M_1..4, resistance, contact forces; SI units), OUT/summary.json
         (steady speed, time to 2/3 of it, distance, final pose, motor and resistance
         energy) and the plots speeds.png (as the paper's Fig. 5), path.png, wheels.png."""
-        run_simulate(scenario, out, model, surfaces, method, parquet)
+        run_simulate(scenario, out, model, surfaces, method, parquet, vehicle_spec=vehicle)

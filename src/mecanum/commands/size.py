@@ -7,8 +7,12 @@ from typing import Annotated
 
 import typer
 
+from .options import VEHICLE_HELP
 
-def run_size(scenario_path: Path, out: Path, quiet: bool = False) -> dict:
+
+def run_size(
+    scenario_path: Path, out: Path, quiet: bool = False, vehicle_spec: str | None = None
+) -> dict:
     """Size the drive train for the scenario's duty cycle; writes OUT/sizing.json,
     OUT/duty.csv (every duty sample, unit suffixes) and OUT/torque_speed.png. Everything is
     validated before anything is written; output is staged and moved into ``out`` whole."""
@@ -20,6 +24,10 @@ def run_size(scenario_path: Path, out: Path, quiet: bool = False) -> dict:
     from ..sizing_scenario import load_sizing_scenario
 
     sc = load_sizing_scenario(scenario_path)
+    if vehicle_spec is not None:  # --vehicle replaces the scenario's [vehicle] table
+        from .options import vehicle_table
+
+        sc = sc.model_copy(update={"vehicle": vehicle_table(vehicle_spec)})
     vehicle = sc.build_vehicle()
     surface = sc.build_surface()
     motor = sc.motor.build() if sc.motor is not None else None
@@ -98,6 +106,10 @@ def register(app: typer.Typer) -> None:
     def size_cmd(
         scenario: Annotated[Path, typer.Argument(help="Sizing scenario TOML (see examples/).")],
         out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.")],
+        vehicle: Annotated[
+            str | None,
+            typer.Option("--vehicle", metavar="PRESET|FILE.toml", help=VEHICLE_HELP),
+        ] = None,
     ) -> None:
         """Size the drive train for a duty cycle: the path ([reference]) driven rest to rest
         with a trapezoidal speed profile ([duty]: speed, acceleration, heading, payload) on
@@ -105,4 +117,4 @@ def register(app: typer.Typer) -> None:
         per wheel the peak and RMS torque, peak speed and power, the energy per metre, and
         whether the [motor] (torque-speed and current limits) and the grip suffice, and
         where not. Writes OUT/sizing.json, OUT/duty.csv and OUT/torque_speed.png."""
-        run_size(scenario, out)
+        run_size(scenario, out, vehicle_spec=vehicle)

@@ -11,6 +11,7 @@ import typer
 from ..errors import UserInputError
 from .options import (
     OUT_HELP,
+    VEHICLE_HELP,
     check_choice,
     check_parallel,
     check_positive,
@@ -131,6 +132,10 @@ def register(app: typer.Typer) -> None:
             Optional[str], typer.Option(help=_SCHEDULER_HELP)  # noqa: UP045
         ] = None,
         quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress or table.")] = False,
+        vehicle: Annotated[
+            Optional[str],  # noqa: UP045
+            typer.Option("--vehicle", metavar="PRESET|FILE.toml", help=VEHICLE_HELP),
+        ] = None,
     ) -> None:
         """Run the paper's case (M1..M4 = 0.1 N m from rest) for every roller angle,
         surface and model in one batch and write OUT/roller_angle_summary.csv (steady
@@ -141,8 +146,9 @@ def register(app: typer.Typer) -> None:
         efficiency.png, traction.png and study.json."""
         from ..studies.roller_angle import MODELS as STUDY_MODELS
         from ..studies.roller_angle import run_roller_angle_study
-        from .options import parse_angle_set_deg, parse_angles_deg
+        from .options import parse_angle_set_deg, parse_angles_deg, resolve_vehicle
 
+        veh = resolve_vehicle(vehicle)
         sets: list = list(parse_angles_deg(angles)) if angles else []
         sets += [parse_angle_set_deg(s) for s in angle_set or []]
         models = tuple(model or STUDY_MODELS)
@@ -166,6 +172,7 @@ def register(app: typer.Typer) -> None:
                 scheduler=scheduler,
                 progress=prog,
                 efficiency_speed_m_s=speed,
+                vehicle=veh,
             )
         if not quiet:
             _print_study(res)
@@ -185,21 +192,25 @@ def register(app: typer.Typer) -> None:
         quiet: Annotated[
             bool, typer.Option("--quiet", "-q", help="No progress or summary.")
         ] = False,
+        vehicle: Annotated[
+            Optional[str],  # noqa: UP045
+            typer.Option("--vehicle", metavar="PRESET|FILE.toml", help=VEHICLE_HELP),
+        ] = None,
     ) -> None:
         """Take each erratum of the printed model in turn (delta-dependent inertia, yaw
         lever, torque patterns, missing Coriolis coupling, coast-down sin/cos, yaw-inertia
         cos^2, literal -4Mc) and write OUT/erratumN.csv, PNG figures, errata.md,
         errata.html and errata.json."""
         from ..studies.errata import check_errata_inputs, run_errata
-        from ..vehicle import paper_table_1
-        from .options import parse_angles_deg
+        from .options import parse_angles_deg, resolve_vehicle
 
+        veh = resolve_vehicle(vehicle)
         a = parse_angles_deg(angles)
         surf = _surfaces([surface], surfaces)[0]
-        check_errata_inputs(paper_table_1(), surf, dt)
+        check_errata_inputs(veh, surf, dt)
         out = output_dir(out)
         with _progress(quiet) as prog:
-            res = run_errata(out, None, surf, a, dt, prog)
+            res = run_errata(out, veh, surf, a, dt, prog)
         if not quiet:
             for r in res.results:
                 typer.echo(f"erratum {r.number}: {r.title}")

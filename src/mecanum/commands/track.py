@@ -8,7 +8,7 @@ from typing import Annotated
 import typer
 
 from ..errors import UserInputError
-from .options import OUT_HELP, check_choice, choices, output_dir
+from .options import OUT_HELP, VEHICLE_HELP, check_choice, choices, output_dir
 
 #: Controller kinds and engines (as in mecanum.tracking, which is slow to import for --help).
 CONTROLLERS = ("fuzzy", "pid")
@@ -71,6 +71,7 @@ def run_track(
     compare: bool = True,
     quiet: bool = False,
     controller_file: Path | str | None = None,
+    vehicle_spec: str | None = None,
 ) -> dict:
     """Run a tracking scenario and write its outputs (see :func:`register`). Everything is
     validated (the output folder and the run's size included) and simulated before anything
@@ -88,6 +89,10 @@ def run_track(
     scenario_path = Path(scenario_path)
     check_track_size(scenario_path)
     sc = load_tracking_scenario(scenario_path)
+    if vehicle_spec is not None:  # --vehicle replaces the scenario's [vehicle] table
+        from .options import vehicle_table
+
+        sc = sc.model_copy(update={"vehicle": vehicle_table(vehicle_spec)})
     system = None
     if controller_file is not None:
         from ..control import load_controller_file
@@ -175,6 +180,10 @@ def register(app: typer.Typer) -> None:
                 "evaluated as MATLAB's evalfis does (101 output samples).",
             ),
         ] = None,
+        vehicle: Annotated[
+            str | None,
+            typer.Option("--vehicle", metavar="PRESET|FILE.toml", help=VEHICLE_HELP),
+        ] = None,
     ) -> None:
         """Track the scenario's reference path with its controller (exact model by default)
         (paper section 4, Fig. 13).
@@ -189,4 +198,12 @@ def register(app: typer.Typer) -> None:
 
         Unknown keys, bad rules or unknown terms: a one-line error, exit code 2, nothing
         written. See docs/controller.md for the scenario keys."""
-        run_track(scenario, out, controller, engine, compare, controller_file=controller_file)
+        run_track(
+            scenario,
+            out,
+            controller,
+            engine,
+            compare,
+            controller_file=controller_file,
+            vehicle_spec=vehicle,
+        )

@@ -8,6 +8,7 @@ from typing import Annotated
 import typer
 
 from ..errors import UserInputError
+from .options import VEHICLE_HELP
 
 
 def register(app: typer.Typer) -> None:
@@ -33,6 +34,10 @@ def register(app: typer.Typer) -> None:
             bool, typer.Option(help="First angle only, fewer spheres, short runs (smoke test).")
         ] = False,
         workers: Annotated[int, typer.Option(help="MuJoCo runs in parallel (threads).")] = 2,
+        vehicle: Annotated[
+            str | None,
+            typer.Option("--vehicle", metavar="PRESET|FILE.toml", help=VEHICLE_HELP),
+        ] = None,
     ) -> None:
         """Run forward, lateral, diagonal and rotation at each roller angle and a curved run
         with mixed roller angles, in MuJoCo (each contact setting), the exact model and the
@@ -45,9 +50,9 @@ def register(app: typer.Typer) -> None:
         from ..surface import surface_preset
         from ..validate.mjcf import CONTACT_SETTINGS, import_mujoco
         from ..validate.run import run_validation
-        from ..vehicle import paper_table_1
-        from .options import parse_angles_deg
+        from .options import parse_angles_deg, resolve_vehicle
 
+        veh = resolve_vehicle(vehicle)
         angle_list = parse_angles_deg(angles)
         contacts = [c.strip() for c in contact.split(",") if c.strip()]
         for c in contacts:
@@ -63,7 +68,7 @@ def register(app: typer.Typer) -> None:
         import_mujoco()
         doc = run_validation(
             out,
-            paper_table_1(),
+            veh,
             surf,
             angle_list,
             contacts,
