@@ -146,9 +146,13 @@ def test_simulate_takes_a_vehicle_file(tmp_path: Path) -> None:
     assert s["vehicle"]["mass_kg"] == 22.0 and s["vehicle_inherited_keys"] == []
     saved = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert saved["vehicle"]["name"] == "agv-22"
-    # without --vehicle the scenario's table inherits the preset's keys and says which
-    s2 = run_simulate(sc, tmp_path / "o2", quiet=True)
-    assert s2["vehicle_inherited_keys"] and "mass_kg" in s2["vehicle_inherited_keys"]
+    # a scenario without [vehicle] is the paper's vehicle: nothing counts as inherited
+    assert run_simulate(sc, tmp_path / "o2", quiet=True)["vehicle_inherited_keys"] == []
+    # a [vehicle] table without a preset inherits the keys it does not give, and says so
+    sc.write_text(sc.read_text() + "[vehicle]\nmass_kg = 9.0\n")
+    s3 = run_simulate(sc, tmp_path / "o3", quiet=True)
+    assert "wheel_radius_m" in s3["vehicle_inherited_keys"]
+    assert "mass_kg" not in s3["vehicle_inherited_keys"]
 
 
 def test_the_vehicle_option_accepts_files_and_presets_everywhere(tmp_path: Path) -> None:

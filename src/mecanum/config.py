@@ -378,7 +378,8 @@ class Scenario(_Table):
     record_every: Annotated[int, Field(ge=1)] = 1
     paper_resistance: Literal["pattern", "literal"] = "pattern"
     title: Annotated[str, Field(max_length=MAX_TITLE_CHARS)] | None = None
-    vehicle: VehicleTable = VehicleTable()
+    #: no [vehicle] table: the paper's vehicle (named, so nothing counts as inherited)
+    vehicle: VehicleTable = VehicleTable(preset="paper-table-1")
     surface: SurfaceTable = SurfaceTable()
     drive: DriveTable = DriveTable(torques_Nm=[0.1, 0.1, 0.1, 0.1])
     motor: MotorTable | None = None

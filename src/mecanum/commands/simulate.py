@@ -119,7 +119,7 @@ def run_simulate(
 
     note = inherited_vehicle_note(vehicle)
     if note and not quiet:
-        Console(stderr=True).print(f"note: {note}", highlight=False, soft_wrap=True)
+        Console(stderr=True).print(f"note: {note}", highlight=False, markup=False, soft_wrap=True)
     for _, text in messages(summary):
         Console(stderr=True).print(f"warning: {text}", highlight=False, soft_wrap=True)
     return summary
@@ -189,7 +189,7 @@ def _print_summary(summary: dict, out: Path) -> None:
     Console().print(table)
     Console().print(f"wrote {out}/trajectory.csv, summary.json, speeds.png, path.png, wheels.png")
     for note in (summary.get("drive") or {}).get("notes", []):
-        Console().print(f"note: {note}", highlight=False, soft_wrap=True)
+        Console().print(f"note: {note}", highlight=False, markup=False, soft_wrap=True)
 
 
 def register(app: typer.Typer) -> None:
