@@ -264,24 +264,31 @@ def sustainable_wheel_speed(
     torque-speed limit; the no-load speed when even that is not reached)."""
     pr = float(np.max(vehicle.loads_N * vehicle.radii_m))
     r = float(np.max(vehicle.radii_m))
-
-    def margin(w: float) -> float:
-        res = (surface.rolling_K_s_per_m * r * w + surface.rolling_F0) * pr
-        return float(motor.torque_limits(w)[1]) - res
-
-    need = reserve * margin(0.0)
-    if need <= 0.0:
+    # M_res(w) = a + b w; hi(w) = G eta min(k_t i_max, k_t (U - k_e G w) / R) for w >= 0
+    # (driving quadrant): a concave, piecewise-linear margin, solved piece by piece
+    a = surface.rolling_F0 * pr
+    b = surface.rolling_K_s_per_m * r * pr
+    g, eta = motor.gear_ratio, motor.gear_efficiency
+    kt, ke, res = motor.torque_constant_Nm_per_A, motor.back_emf_V_s_per_rad, motor.resistance_ohm
+    u, imax = motor.supply_voltage_V, motor.current_limit_A
+    margin0 = float(motor.torque_limits(0.0)[1]) - a
+    need = reserve * margin0
+    if need <= 0.0 or margin0 <= 0.0:
         raise UserInputError(
             "motor",
             f"stall wheel torque {motor.stall_wheel_torque_Nm:.3g} N m",
-            f"more than the breakaway moment {surface.rolling_F0 * pr:.3g} N m "
-            "(the motor cannot move the vehicle)",
+            f"more than the breakaway moment {a:.3g} N m (the motor cannot move the vehicle)",
         )
-    lo, hi = 0.0, motor.no_load_wheel_speed_rad_s
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if margin(mid) >= need else (lo, mid)
-    return lo
+    w0 = motor.no_load_wheel_speed_rad_s
+    w_cross = max(0.0, (u - res * imax) / (ke * g)) if np.isfinite(imax) else 0.0
+    if np.isfinite(imax) and w_cross > 0.0:  # current-limited piece: G eta k_t i_max
+        w = (g * eta * kt * imax - a - need) / b if b > 0 else np.inf
+        if w <= w_cross:
+            return float(max(w, 0.0))
+    # back-EMF piece: G eta k_t (U - k_e G w) / R - a - b w = need
+    slope = g * eta * kt * ke * g / res + b
+    w = (g * eta * kt * u / res - a - need) / slope
+    return float(min(max(w, 0.0), w0))
 
 
 class TwistDrive(WheelVelocityDrive):

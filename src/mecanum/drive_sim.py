@@ -333,7 +333,7 @@ def simulate_drive(
     traj = build_trajectory(
         t, states, torques, stuck, prep.params, veh, surface, model, dt_s, "rk4", meta
     )
-    rates = traj.wheel_rates
+    rates = wheel[:, :, DL.W_RATE]
     traj.meta["drive"] = DriveRecord(
         mode=c.mode,
         t=t,

@@ -73,7 +73,8 @@ W_E_ELEC = 4  # cumulative electrical energy [J]
 W_E_MECH = 5  # cumulative mechanical work at the wheel [J]
 W_E_CU = 6  # cumulative copper loss [J]
 W_E_GEAR = 7  # cumulative gear loss [J]
-N_WHEEL_OUT = 8
+W_RATE = 8  # wheel rate at the sample [rad/s]
+N_WHEEL_OUT = 9
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
@@ -83,7 +84,7 @@ def _to_wheel(tm, w, c):
     return g * tm / eta if tm * w < 0.0 else g * eta * tm
 
 
-@nb.njit(cache=True, error_model="numpy", nogil=True)
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
 def clip_torque(m, w, c):
     """Wheel torque m [N m] clipped to the motor's limits at wheel rate w [rad/s]; returns
     (clipped torque, True if clipped). No motor (c[C_MOTOR] = 0): unchanged."""
@@ -117,7 +118,7 @@ def _current(m, w, c):
     return tm / c[C_KT]
 
 
-@nb.njit(cache=True, error_model="numpy", nogil=True)
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
 def _control(t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat):
     """The torque command of one control instant (PI modes) or one step (torque mode),
     written to mcmd (4,); commanded wheel speeds to wcmd; csat (4,): the PI output was
@@ -163,11 +164,12 @@ def _control(t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat):
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
 def _account(m, w0, w1, dt, c, acc, i):
     """Add one step's energies of wheel i to acc (4 x 4: elec, mech, copper, gear)."""
-    cur = _current(m, w0, c)
     dphi = 0.5 * dt * (w0 + w1)
     mech = m * dphi
     acc[i, 1] += mech
+    cur = 0.0
     if c[C_MOTOR] > 0.5:
+        cur = _current(m, w0, c)
         g = c[C_GEAR]
         cu = c[C_RES] * cur * cur * dt
         acc[i, 0] += cu + c[C_KE] * g * cur * dphi
@@ -176,7 +178,7 @@ def _account(m, w0, w1, dt, c, acc, i):
     return cur
 
 
-@nb.njit(cache=True, error_model="numpy", nogil=True)
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
 def _record(rec, m, w1, cur, sat, wcmd, scale, c, acc, torques, wheel, scales):
     for i in range(4):
         torques[rec, i] = m[i]
@@ -189,6 +191,7 @@ def _record(rec, m, w1, cur, sat, wcmd, scale, c, acc, torques, wheel, scales):
         wheel[rec, i, W_E_MECH] = acc[i, 1]
         wheel[rec, i, W_E_CU] = acc[i, 2]
         wheel[rec, i, W_E_GEAR] = acc[i, 3]
+        wheel[rec, i, W_RATE] = w1[i]
     scales[rec] = scale
 
 
@@ -228,10 +231,12 @@ def drive_loop_noslip(
     stuck[0] = False
     rec = 1
     count = 0
+    # a constant torque command is evaluated once (the schedule is held outside its knot)
+    every_step = c[C_MODE] == MODE_TORQUE and cmd_t.shape[0] > 1
+    _noslip_rates(s, p, rates)
     for n in range(n_steps):
         t = n * dt
-        _noslip_rates(s, p, rates)
-        if c[C_MODE] == MODE_TORQUE or n % n_sub == 0:
+        if n == 0 or every_step or (c[C_MODE] != MODE_TORQUE and n % n_sub == 0):
             scale = _control(t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat)
         for i in range(4):
             m[i], sat[i] = clip_torque(mcmd[i], rates[i], c)
@@ -245,6 +250,8 @@ def drive_loop_noslip(
             _record(0, m, rates, cur, sat, wcmd, scale, c, acc, torques, wheel, scales)
         for j in range(6):
             s[j] = nxt[j]
+        for i in range(4):
+            rates[i] = rates1[i]  # the next step starts where this one ended
         count += 1
         if count == record_every:
             count = 0
@@ -284,11 +291,12 @@ def drive_loop_slip(
     stuck[0] = False
     rec = 1
     count = 0
+    every_step = c[C_MODE] == MODE_TORQUE and cmd_t.shape[0] > 1
     for n in range(n_steps):
         t = n * dt
         for i in range(4):
             rates[i] = s[6 + i]
-        if c[C_MODE] == MODE_TORQUE or n % n_sub == 0:
+        if n == 0 or every_step or (c[C_MODE] != MODE_TORQUE and n % n_sub == 0):
             scale = _control(t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat)
         for i in range(4):
             m[i], sat[i] = clip_torque(mcmd[i], rates[i], c)
