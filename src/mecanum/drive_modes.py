@@ -74,8 +74,15 @@ def _loop_radius(j_eff: float, gains: SpeedLoopGains, period_s: float) -> float:
     a = period_s / j_eff
     kp, ki = gains.kp_Nm_s_per_rad, gains.ki_Nm_per_rad
     # e[k+1] = e[k] - a (kp e[k] + ki (I[k] + T e[k]));  I[k+1] = I[k] + T e[k]
-    m = np.array([[1.0 - a * (kp + ki * period_s), -a * ki], [period_s, 1.0]])
-    return float(np.max(np.abs(np.linalg.eigvals(m))))
+    m11, m12, m21, m22 = 1.0 - a * (kp + ki * period_s), -a * ki, period_s, 1.0
+    # eigenvalues of the 2 x 2 matrix in closed form: tr/2 +- sqrt(tr^2/4 - det)
+    half_tr = 0.5 * (m11 + m22)
+    det = m11 * m22 - m12 * m21
+    disc = half_tr * half_tr - det
+    if disc >= 0.0:
+        root = float(np.sqrt(disc))
+        return max(abs(half_tr + root), abs(half_tr - root))
+    return float(np.sqrt(det))  # a complex pair: |lambda|^2 = det
 
 
 def speed_loop_gains(

@@ -128,12 +128,13 @@ class DriveCommand:
 
 @dataclass(frozen=True)
 class DriveRecord:
-    """What the drive train did, at the recorded times (SI units; wheel axis last but one).
+    """What the drive train did, at the recorded times (SI units; wheel axis last).
 
     ``command`` (n, 4) commanded wheel speeds [rad/s] (NaN in torque mode); ``rates`` (n, 4)
     actual wheel rates [rad/s]; ``saturated`` (n, 4) the motor limit clipped the wheel in the
-    step that ended at the sample; ``current_A``, ``power_W`` (n, 4); ``energy_J`` (n, 4, 4)
-    cumulative per wheel: electrical, mechanical (at the wheel), copper loss, gear loss;
+    step that ended at the sample; ``current_A`` (n, 4) of that step; ``electrical_energy``
+    (n,) cumulative electrical energy of the four wheels [J]; ``energies_J`` (4, 4) per
+    wheel for the whole run: electrical, mechanical (at the wheel), copper loss, gear loss;
     ``scale`` (n,) the twist scale (1: as commanded).
     """
 
@@ -143,34 +144,44 @@ class DriveRecord:
     rates: np.ndarray
     saturated: np.ndarray
     current_A: np.ndarray
-    power_W: np.ndarray
-    energy_J: np.ndarray
+    electrical_energy: np.ndarray
+    energies_J: np.ndarray
     scale: np.ndarray
     motor: Motor | None = None
     notes: list[str] = field(default_factory=list)
 
     @property
+    def power_W(self) -> np.ndarray:
+        """(n, 4) electrical power at the samples [W]: u i, u = R i + k_e G w (0 without a
+        motor)."""
+        if self.motor is None:
+            return np.zeros_like(self.current_A)
+        m = self.motor
+        u = m.resistance_ohm * self.current_A + m.back_emf_V_s_per_rad * m.gear_ratio * self.rates
+        return u * self.current_A
+
+    @property
     def electrical_energy_J(self) -> float:
-        return float(self.energy_J[-1, :, 0].sum())
+        return float(self.energies_J[:, 0].sum())
 
     @property
     def mechanical_work_J(self) -> float:
-        return float(self.energy_J[-1, :, 1].sum())
+        return float(self.energies_J[:, 1].sum())
 
     @property
     def copper_loss_J(self) -> float:
-        return float(self.energy_J[-1, :, 2].sum())
+        return float(self.energies_J[:, 2].sum())
 
     @property
     def gear_loss_J(self) -> float:
-        return float(self.energy_J[-1, :, 3].sum())
+        return float(self.energies_J[:, 3].sum())
 
     def state_of_charge(self) -> np.ndarray | None:
         """Battery state of charge (1 = full) along the run, or None without a battery
         (regenerated energy charges it back: our choice, as for a bidirectional driver)."""
         if self.motor is None or self.motor.battery is None:
             return None
-        return 1.0 - self.energy_J[:, :, 0].sum(axis=1) / self.motor.battery.energy_J
+        return 1.0 - self.electrical_energy / self.motor.battery.energy_J
 
     def saturation_intervals(self) -> list[list[tuple[float, float]]]:
         """Per wheel, the intervals [start, end] [s] in which the motor limit clipped it
@@ -237,14 +248,15 @@ class DriveRecord:
         """Per-sample columns for drive.csv (t_s, per wheel: command, rate, saturated,
         current, power; total electrical energy; twist scale; state of charge)."""
         cols: dict[str, np.ndarray] = {"t_s": self.t}
+        power = self.power_W
         for i in range(4):
             n = i + 1
             cols[f"w_cmd_{n}_rad_s"] = self.command[:, i]
             cols[f"w_{n}_rad_s"] = self.rates[:, i]
             cols[f"saturated_{n}"] = self.saturated[:, i].astype(int)
             cols[f"current_{n}_A"] = self.current_A[:, i]
-            cols[f"power_{n}_W"] = self.power_W[:, i]
-        cols["electrical_energy_J"] = self.energy_J[:, :, 0].sum(axis=1)
+            cols[f"power_{n}_W"] = power[:, i]
+        cols["electrical_energy_J"] = self.electrical_energy
         cols["twist_scale"] = self.scale
         soc = self.state_of_charge()
         if soc is not None:
@@ -310,8 +322,10 @@ def simulate_drive(
             max_wheel_speed_rad_s=wmax,
         )
     row = DL.control_row(_MODE_CODE[c.mode], n_sub, motor=c.motor, **kw)
-    values = c.values if c.values.shape[1] == 4 else np.pad(c.values, ((0, 0), (0, 1)))
-    states, stuck, torques, wheel, scales = DL.run_drive_loop(
+    values = c.values
+    if values.shape[1] == 3:  # a twist: (vx, vy, omega, 0) rows for the 4-wide schedule
+        values = np.concatenate([values, np.zeros((values.shape[0], 1))], axis=1)
+    states, stuck, torques, wheel, sample, energies = DL.run_drive_loop(
         not spec.no_slip and spec.name == "slip",
         s0,
         dt_s,
@@ -323,6 +337,7 @@ def simulate_drive(
         values,
     )
     t = np.arange(n_steps // record_every + 1) * dt_s * record_every
+    scales = sample[:, DL.S_SCALE]
     if np.any(scales < 1.0):
         first = float(t[np.argmax(scales < 1.0)])
         notes.append(
@@ -341,8 +356,8 @@ def simulate_drive(
         rates=np.asarray(rates),
         saturated=wheel[:, :, DL.W_SAT] > 0.5,
         current_A=wheel[:, :, DL.W_CURRENT],
-        power_W=wheel[:, :, DL.W_POWER],
-        energy_J=wheel[:, :, DL.W_E_ELEC : DL.W_E_GEAR + 1],
+        electrical_energy=sample[:, DL.S_E_ELEC],
+        energies_J=energies,
         scale=scales,
         motor=c.motor,
         notes=notes,

@@ -68,13 +68,17 @@ CONTROL_SIZE = 34
 W_CMD = 0  # commanded wheel speed [rad/s] (NaN in torque mode)
 W_SAT = 1  # 1.0 if the motor limit clipped the wheel in the step that ended here
 W_CURRENT = 2  # motor current of that step [A]
-W_POWER = 3  # electrical power at the end of that step [W]
-W_E_ELEC = 4  # cumulative electrical energy [J]
-W_E_MECH = 5  # cumulative mechanical work at the wheel [J]
-W_E_CU = 6  # cumulative copper loss [J]
-W_E_GEAR = 7  # cumulative gear loss [J]
-W_RATE = 8  # wheel rate at the sample [rad/s]
-N_WHEEL_OUT = 9
+W_RATE = 3  # wheel rate at the sample [rad/s]
+N_WHEEL_OUT = 4
+# ---- recorded per-sample scalars (n_rec, N_SAMPLE_OUT) -----------------------------------
+S_SCALE = 0  # twist scale (1: as commanded)
+S_E_ELEC = 1  # cumulative electrical energy of the four wheels [J]
+N_SAMPLE_OUT = 2
+# ---- energies per wheel at the end of the run (4, 4) -------------------------------------
+E_ELEC = 0  # electrical energy [J]
+E_MECH = 1  # mechanical work at the wheel [J]
+E_CU = 2  # copper loss [J]
+E_GEAR = 3  # gear loss [J]
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
@@ -179,20 +183,17 @@ def _account(m, w0, w1, dt, c, acc, i):
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
-def _record(rec, m, w1, cur, sat, wcmd, scale, c, acc, torques, wheel, scales):
+def _record(rec, m, w1, cur, sat, wcmd, scale, acc, torques, wheel, sample):
+    e = 0.0
     for i in range(4):
         torques[rec, i] = m[i]
         wheel[rec, i, W_CMD] = wcmd[i]
         wheel[rec, i, W_SAT] = 1.0 if sat[i] else 0.0
         wheel[rec, i, W_CURRENT] = cur[i]
-        u = c[C_RES] * cur[i] + c[C_KE] * c[C_GEAR] * w1[i] if c[C_MOTOR] > 0.5 else 0.0
-        wheel[rec, i, W_POWER] = u * cur[i]
-        wheel[rec, i, W_E_ELEC] = acc[i, 0]
-        wheel[rec, i, W_E_MECH] = acc[i, 1]
-        wheel[rec, i, W_E_CU] = acc[i, 2]
-        wheel[rec, i, W_E_GEAR] = acc[i, 3]
         wheel[rec, i, W_RATE] = w1[i]
-    scales[rec] = scale
+        e += acc[i, 0]
+    sample[rec, S_SCALE] = scale
+    sample[rec, S_E_ELEC] = e
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
@@ -204,11 +205,12 @@ def _noslip_rates(s, p, rates):
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
 def drive_loop_noslip(
-    s0, dt, n_steps, record_every, p, c, cmd_t, cmd_v, states, stuck, torques, wheel, scales
+    s0, dt, n_steps, record_every, p, c, cmd_t, cmd_v, states, stuck, torques, wheel, sample, acc
 ):
     """Run a no-slip model (state 6) under the drive train for n_steps steps of dt from s0;
     records every ``record_every`` steps into states (n_rec, 6), stuck (n_rec,), torques
-    (n_rec, 4) [N m], wheel (n_rec, 4, N_WHEEL_OUT) and scales (n_rec,) (module docstring).
+    (n_rec, 4) [N m], wheel (n_rec, 4, N_WHEEL_OUT) and sample (n_rec, N_SAMPLE_OUT), and
+    adds the run's energies per wheel to acc (4, 4; E_* columns) (module docstring).
     Record 0 holds the initial state with the first step's torques."""
     s = s0.copy()
     nxt = np.empty(6)
@@ -223,7 +225,6 @@ def drive_loop_noslip(
     cur = np.zeros(4)
     sat = np.zeros(4, dtype=np.bool_)
     csat = np.zeros(4, dtype=np.bool_)
-    acc = np.zeros((4, 4))
     n_sub = int(c[C_NSUB])
     scale = 1.0
     for j in range(6):
@@ -247,7 +248,7 @@ def drive_loop_noslip(
         for i in range(4):
             cur[i] = _account(m[i], rates[i], rates1[i], dt, c, acc, i)
         if n == 0:
-            _record(0, m, rates, cur, sat, wcmd, scale, c, acc, torques, wheel, scales)
+            _record(0, m, rates, cur, sat, wcmd, scale, acc, torques, wheel, sample)
         for j in range(6):
             s[j] = nxt[j]
         for i in range(4):
@@ -258,13 +259,13 @@ def drive_loop_noslip(
             for j in range(6):
                 states[rec, j] = s[j]
             stuck[rec] = held
-            _record(rec, m, rates1, cur, sat, wcmd, scale, c, acc, torques, wheel, scales)
+            _record(rec, m, rates1, cur, sat, wcmd, scale, acc, torques, wheel, sample)
             rec += 1
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
 def drive_loop_slip(
-    s0, dt, n_steps, record_every, p, c, cmd_t, cmd_v, states, stuck, torques, wheel, scales
+    s0, dt, n_steps, record_every, p, c, cmd_t, cmd_v, states, stuck, torques, wheel, sample, acc
 ):
     """As :func:`drive_loop_noslip` for the model ``slip`` (state 10: the wheel rates are
     states; stuck: all four wheels held at zero rate in the step)."""
@@ -283,7 +284,6 @@ def drive_loop_slip(
     cur = np.zeros(4)
     sat = np.zeros(4, dtype=np.bool_)
     csat = np.zeros(4, dtype=np.bool_)
-    acc = np.zeros((4, 4))
     n_sub = int(c[C_NSUB])
     scale = 1.0
     for j in range(10):
@@ -307,7 +307,7 @@ def drive_loop_slip(
             rates1[i] = nxt[6 + i]
             cur[i] = _account(m[i], rates[i], rates1[i], dt, c, acc, i)
         if n == 0:
-            _record(0, m, rates, cur, sat, wcmd, scale, c, acc, torques, wheel, scales)
+            _record(0, m, rates, cur, sat, wcmd, scale, acc, torques, wheel, sample)
         for j in range(10):
             s[j] = nxt[j]
         count += 1
@@ -316,7 +316,7 @@ def drive_loop_slip(
             for j in range(10):
                 states[rec, j] = s[j]
             stuck[rec] = held4[0] and held4[1] and held4[2] and held4[3]
-            _record(rec, m, rates1, cur, sat, wcmd, scale, c, acc, torques, wheel, scales)
+            _record(rec, m, rates1, cur, sat, wcmd, scale, acc, torques, wheel, sample)
             rec += 1
 
 
@@ -367,18 +367,19 @@ def run_drive_loop(
     control: np.ndarray,
     cmd_t: np.ndarray,
     cmd_v: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, ...]:
     """Allocate the records and run the compiled loop of one vehicle. ``cmd_v`` (K, 4):
     torques [N m], wheel speeds [rad/s] or twists (vx, vy, omega, 0) at the knot times
     ``cmd_t`` (K,) [s], piecewise linear, held outside. Returns (states, stuck, torques,
-    wheel, scales) as recorded (see :func:`drive_loop_noslip`)."""
+    wheel, sample, energies) as recorded (see :func:`drive_loop_noslip`)."""
     n_rec = n_steps // record_every + 1
     dim = s0.shape[0]
     states = np.empty((n_rec, dim))
     stuck = np.zeros(n_rec, dtype=np.bool_)
     torques = np.empty((n_rec, 4))
     wheel = np.empty((n_rec, 4, N_WHEEL_OUT))
-    scales = np.empty(n_rec)
+    sample = np.empty((n_rec, N_SAMPLE_OUT))
+    acc = np.zeros((4, 4))
     fn = drive_loop_slip if slip else drive_loop_noslip
     fn(
         np.ascontiguousarray(s0, dtype=np.float64),
@@ -393,6 +394,7 @@ def run_drive_loop(
         stuck,
         torques,
         wheel,
-        scales,
+        sample,
+        acc,
     )
-    return states, stuck, torques, wheel, scales
+    return states, stuck, torques, wheel, sample, acc
