@@ -30,15 +30,17 @@ def frictionless_surface() -> Surface:
 
 def example_scenario_files() -> list[Path]:
     """Example scenarios that the core :class:`mecanum.config.Scenario` schema describes
-    (open-loop runs); files with extra tables (e.g. tracking references) are for other
-    schemas and left to their own tests."""
+    (open-loop torque runs, no drive train); files with extra tables (e.g. tracking
+    references) are for other schemas and left to their own tests."""
     from mecanum.config import Scenario
 
     allowed = set(Scenario.model_fields)
     out = []
     for path in sorted(EXAMPLES.glob("*.toml")):
         data = tomllib.loads(path.read_text(encoding="utf-8"))
-        if set(data) <= allowed:
+        # drive trains ([motor], a velocity [drive] mode) are closed loops: test_drive_modes
+        drive_train = "motor" in data or data.get("drive", {}).get("mode", "torque") != "torque"
+        if set(data) <= allowed and not drive_train:
             out.append(path)
     return out
 
