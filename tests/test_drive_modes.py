@@ -103,23 +103,24 @@ GEAR_MOTOR = Motor.from_stall(
 )
 
 
-@pytest.mark.parametrize("kind", ["wheel_velocity", "twist"])
-def test_compiled_loop_equals_the_python_drive(kind) -> None:
+@pytest.mark.parametrize(
+    "kind, model", [("wheel_velocity", "exact"), ("twist", "exact"), ("twist", "paper")]
+)
+def test_compiled_loop_equals_the_python_drive(kind, model) -> None:
+    """The same drive, sampled by simulate() as a Python callable and run compiled, with
+    the motor limit binding: equal to round-off (states, torques, clips, twist scale)."""
     motor = Motor.from_stall(stall_torque_Nm=0.5, no_load_speed_rad_s=30.0, voltage_V=12.0)
-    if kind == "twist":
+    veh = MIXED if model == "exact" else mc.paper_table_1()  # the printed model: equal angles
 
-        def make():
-            return TwistDrive(MIXED, CONCRETE, [2.0, 1.0, 0.3], 1e-3, motor=motor)
-    else:
-
-        def make():
-            return WheelVelocityDrive(MIXED, CONCRETE, [25.0, 10.0, -5.0, 40.0], 1e-3, motor=motor)
+    def make():
+        if kind == "twist":
+            return TwistDrive(veh, CONCRETE, [2.0, 1.0, 0.3], 1e-3, motor=motor)
+        return WheelVelocityDrive(veh, CONCRETE, [25.0, 10.0, -5.0, 40.0], 1e-3, motor=motor)
 
     python_drive = make()
-    slow = mc.simulate(MIXED, CONCRETE, python_drive, 2.0, 1e-3, check_validity=False)
-    fast = simulate_drive(
-        MIXED, CONCRETE, DriveCommand.from_drive(make()), 2.0, 1e-3, check_validity=False
-    )
+    kw = dict(model=model, check_validity=False)
+    slow = mc.simulate(veh, CONCRETE, python_drive, 2.0, 1e-3, **kw)
+    fast = simulate_drive(veh, CONCRETE, DriveCommand.from_drive(make()), 2.0, 1e-3, **kw)
     np.testing.assert_allclose(fast.states, slow.states, rtol=0, atol=1e-12)
     np.testing.assert_allclose(fast.torques, slow.torques, rtol=0, atol=1e-12)
     rec = fast.meta["drive"]

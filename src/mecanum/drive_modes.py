@@ -32,6 +32,7 @@ at the chosen period are refused with a one-line error.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -60,6 +61,7 @@ class SpeedLoopGains:
     feedforward: bool = True
 
 
+@functools.lru_cache(maxsize=256)
 def effective_wheel_inertia(vehicle: Vehicle) -> float:
     """Smallest inertia a single wheel's torque accelerates [kg m^2]: 1 / max_i (J M^-1 J^T)_ii
     (exact model; the wheel whose rate responds fastest to its own torque)."""

@@ -133,7 +133,7 @@ def _control(t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat):
         mcmd[0], mcmd[1], mcmd[2], mcmd[3] = a0, a1, a2, a3
         for i in range(4):
             wcmd[i] = np.nan
-            csat[i] = False
+            csat[i] = False  # clipped per step in the loop (the command itself is kept)
         return 1.0
     a0, a1, a2, a3 = _torques4_side(t, cmd_t, cmd_v, 0, False)
     scale = 1.0
@@ -239,9 +239,17 @@ def drive_loop_noslip(
         t = n * dt
         if n == 0 or every_step or (c[C_MODE] != MODE_TORQUE and n % n_sub == 0):
             scale = _control(t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat)
+            # a PI output was clipped at these very rates (a torque command is not)
+            fresh = c[C_MODE] != MODE_TORQUE
+        else:
+            fresh = False
         for i in range(4):
-            m[i], sat[i] = clip_torque(mcmd[i], rates[i], c)
-            sat[i] = sat[i] or csat[i]  # a PI output clipped at its instant stays flagged
+            if fresh:
+                m[i] = mcmd[i]
+                sat[i] = csat[i]
+            else:
+                m[i], sat[i] = clip_torque(mcmd[i], rates[i], c)
+                sat[i] = sat[i] or csat[i]  # a PI output clipped at its instant stays flagged
             knot_m[0, 0, i] = m[i]
         held = rk4_step_events(s, t, dt, knot_t, knot_m, 0, p, nxt)[1]
         _noslip_rates(nxt, p, rates1)
@@ -298,9 +306,17 @@ def drive_loop_slip(
             rates[i] = s[6 + i]
         if n == 0 or every_step or (c[C_MODE] != MODE_TORQUE and n % n_sub == 0):
             scale = _control(t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat)
+            # a PI output was clipped at these very rates (a torque command is not)
+            fresh = c[C_MODE] != MODE_TORQUE
+        else:
+            fresh = False
         for i in range(4):
-            m[i], sat[i] = clip_torque(mcmd[i], rates[i], c)
-            sat[i] = sat[i] or csat[i]  # a PI output clipped at its instant stays flagged
+            if fresh:
+                m[i] = mcmd[i]
+                sat[i] = csat[i]
+            else:
+                m[i], sat[i] = clip_torque(mcmd[i], rates[i], c)
+                sat[i] = sat[i] or csat[i]  # a PI output clipped at its instant stays flagged
             knot_m[0, 0, i] = m[i]
         slip_step(s, t, dt, knot_t, knot_m, 0, p, nxt, held4, ws)
         for i in range(4):
