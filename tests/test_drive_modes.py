@@ -323,3 +323,14 @@ def test_unstable_scenario_gains_are_a_one_line_cli_error(tmp_path) -> None:
     with pytest.raises(UserInputError, match="stable at a control period"):
         run_simulate(f, tmp_path / "out", quiet=True)
     assert not (tmp_path / "out").exists()
+
+
+def test_a_sweep_refuses_a_drive_train_it_would_not_run(tmp_path) -> None:
+    from mecanum.sweeps.schema import check_scenario
+
+    motor = {"stall_torque_Nm": 0.3, "no_load_speed_rpm": 3000.0, "voltage_V": 12.0}
+    from mecanum.config import parse_scenario
+
+    sc = parse_scenario({"duration_s": 1.0, "motor": motor})
+    with pytest.raises(UserInputError, match="no drive train"):
+        check_scenario(sc, "sweep.toml")

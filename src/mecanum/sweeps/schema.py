@@ -191,6 +191,10 @@ def check_scenario(sc: Scenario, where: str) -> None:
     try:
         sc.build_vehicle()
         sc.build_surface()
+        if sc.motor is not None or sc.drive.mode != "torque":  # not run by the sweep engine
+            raise UserInputError(
+                "[motor] / drive.mode", sc.drive.mode, "plain torques (no drive train) in a sweep"
+            )
         if hasattr(sc, "build_reference"):
             sc.build_reference()
             sc.build_controller()
