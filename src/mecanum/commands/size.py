@@ -22,6 +22,8 @@ def run_size(
     from ..plots.sizing import plot_torque_speed
     from ..sizing import size_motor
     from ..sizing_scenario import load_sizing_scenario
+    from ..vehicle import inherited_keys
+    from .options import inherited_vehicle_note
 
     sc = load_sizing_scenario(scenario_path)
     if vehicle_spec is not None:  # --vehicle replaces the scenario's [vehicle] table
@@ -49,6 +51,7 @@ def run_size(
         "scenario": scenario_path.name,
         "title": sc.title,
         "vehicle": vehicle.describe(),
+        "vehicle_inherited_keys": inherited_keys(vehicle),
         "surface": surface.describe(),
         "motor": motor.describe() if motor is not None else None,
         "duty": d.model_dump(),
@@ -61,6 +64,11 @@ def run_size(
         save(plot_torque_speed(res).figure, stage / "torque_speed.png")
     if not quiet:
         _print(summary, out)
+        note = inherited_vehicle_note(vehicle)
+        if note:
+            from rich.console import Console
+
+            Console(stderr=True).print(f"note: {note}", highlight=False, markup=False)
     return summary
 
 
