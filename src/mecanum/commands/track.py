@@ -93,6 +93,13 @@ def run_track(
         from .options import vehicle_table
 
         sc = sc.model_copy(update={"vehicle": vehicle_table(vehicle_spec)})
+    from .options import inherited_vehicle_note
+
+    note = inherited_vehicle_note(sc.build_vehicle())
+    if note and not quiet:
+        from rich.console import Console
+
+        Console(stderr=True).print(f"note: {note}", highlight=False, markup=False)
     system = None
     if controller_file is not None:
         from ..control import load_controller_file
