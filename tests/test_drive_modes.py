@@ -201,7 +201,7 @@ def test_energy_balance_of_the_drive_train() -> None:
     ke = 0.5 * np.einsum("ni,ij,nj->n", nu, m, nu)
     p_res = np.sum(run.resistance * run.wheel_rates, axis=1)
     dissipated = np.sum(0.5 * (p_res[1:] + p_res[:-1]) * np.diff(run.t))
-    assert rec.mechanical_work_J == pytest.approx(ke[-1] - ke[0] + dissipated, rel=1e-4)
+    assert rec.mechanical_work_J == pytest.approx(ke[-1] - ke[0] + dissipated, rel=1e-7)
 
 
 def test_torque_mode_with_a_motor_that_never_binds_is_the_plain_run() -> None:
