@@ -325,8 +325,13 @@ def simulate_drive(
     values = c.values
     if values.shape[1] == 3:  # a twist: (vx, vy, omega, 0) rows for the 4-wide schedule
         values = np.concatenate([values, np.zeros((values.shape[0], 1))], axis=1)
+    slip = spec.name == "slip"
+    if not slip and not (spec.no_slip and spec.form is not None):  # the 6-state kernel
+        raise UserInputError(
+            "model", model, "a model of the no-slip family or 'slip' for a drive train"
+        )
     states, stuck, torques, wheel, sample, energies = DL.run_drive_loop(
-        not spec.no_slip and spec.name == "slip",
+        slip,
         s0,
         dt_s,
         n_steps,
