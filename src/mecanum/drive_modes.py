@@ -32,6 +32,7 @@ at the chosen period are refused with a one-line error.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -60,6 +61,7 @@ class SpeedLoopGains:
     feedforward: bool = True
 
 
+@functools.lru_cache(maxsize=256)
 def effective_wheel_inertia(vehicle: Vehicle) -> float:
     """Smallest inertia a single wheel's torque accelerates [kg m^2]: 1 / max_i (J M^-1 J^T)_ii
     (exact model; the wheel whose rate responds fastest to its own torque)."""
@@ -74,8 +76,15 @@ def _loop_radius(j_eff: float, gains: SpeedLoopGains, period_s: float) -> float:
     a = period_s / j_eff
     kp, ki = gains.kp_Nm_s_per_rad, gains.ki_Nm_per_rad
     # e[k+1] = e[k] - a (kp e[k] + ki (I[k] + T e[k]));  I[k+1] = I[k] + T e[k]
-    m = np.array([[1.0 - a * (kp + ki * period_s), -a * ki], [period_s, 1.0]])
-    return float(np.max(np.abs(np.linalg.eigvals(m))))
+    m11, m12, m21, m22 = 1.0 - a * (kp + ki * period_s), -a * ki, period_s, 1.0
+    # eigenvalues of the 2 x 2 matrix in closed form: tr/2 +- sqrt(tr^2/4 - det)
+    half_tr = 0.5 * (m11 + m22)
+    det = m11 * m22 - m12 * m21
+    disc = half_tr * half_tr - det
+    if disc >= 0.0:
+        root = float(np.sqrt(disc))
+        return max(abs(half_tr + root), abs(half_tr - root))
+    return float(np.sqrt(det))  # a complex pair: |lambda|^2 = det
 
 
 def speed_loop_gains(
@@ -101,6 +110,41 @@ def check_loop_stable(vehicle: Vehicle, gains: SpeedLoopGains, period_s: float) 
             f"gains stable at a control period of {period_s:g} s (loop radius {rho:.3g} >= 1; "
             "lower kp or shorten the period)",
         )
+
+
+def _command_knots(command: Command) -> tuple[np.ndarray, np.ndarray] | None:
+    """(times, values) of a constant or scheduled command (for the compiled loop), or None
+    for a Python function of time."""
+    if isinstance(command, TorqueSchedule):
+        return command.times_s, command.torques_Nm[0]
+    if callable(command):
+        return None
+    return np.zeros(1), np.asarray(command, dtype=float)[None, :]
+
+
+def check_motor_moves(motor: Motor, vehicle: Vehicle, surface: Surface) -> None:
+    """Refuse a motor that cannot break the vehicle loose: the highest wheel torque at rest
+    (supply and current limits) must exceed the largest breakaway moment F0 P R (one line
+    naming the limit that is too low: the current limit, or the motor itself)."""
+    need = float(np.max(surface.rolling_F0 * vehicle.loads_N * vehicle.radii_m))
+    have = motor.stall_wheel_torque_Nm
+    if have > need:
+        return
+    g, eta, kt = motor.gear_ratio, motor.gear_efficiency, motor.torque_constant_Nm_per_A
+    supply_only = g * eta * kt * motor.supply_voltage_V / motor.resistance_ohm
+    if supply_only > need:  # the driver's current limit is what stops it
+        i_need = need / (g * eta * kt)
+        raise UserInputError(
+            "motor.current_limit_A",
+            motor.current_limit_A,
+            f"above the breakaway current {i_need:.3g} A (F0 P R = {need:.3g} N m at the "
+            "wheel; the vehicle cannot start)",
+        )
+    raise UserInputError(
+        "motor",
+        f"stall wheel torque {have:.3g} N m",
+        f"more than the breakaway moment {need:.3g} N m (the motor cannot move the vehicle)",
+    )
 
 
 def _command_function(command: Command, name: str) -> Callable[[float], np.ndarray]:
@@ -165,10 +209,20 @@ class WheelVelocityDrive:
         self.motor = motor
         self._jac = jacobian(vehicle)
         self._command = _command_function(command, "drive.wheel_speeds_rad_s")
+        self._knots = _command_knots(command)
+        self._surface = surface
+        if motor is not None:
+            check_motor_moves(motor, vehicle, surface)
         pr = vehicle.loads_N * vehicle.radii_m
         self._ff_k = surface.rolling_K_s_per_m * vehicle.radii_m * pr
         self._ff_f0 = surface.rolling_F0 * pr
         self.reset()
+
+    @property
+    def command_knots(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(times [s], values) of a constant or scheduled command, or None for a Python
+        function of time (:meth:`mecanum.drive_sim.DriveCommand.from_drive` reads it)."""
+        return self._knots
 
     def reset(self) -> None:
         """Clear the integrators and the log."""
@@ -219,24 +273,31 @@ def sustainable_wheel_speed(
     torque-speed limit; the no-load speed when even that is not reached)."""
     pr = float(np.max(vehicle.loads_N * vehicle.radii_m))
     r = float(np.max(vehicle.radii_m))
-
-    def margin(w: float) -> float:
-        res = (surface.rolling_K_s_per_m * r * w + surface.rolling_F0) * pr
-        return float(motor.torque_limits(w)[1]) - res
-
-    need = reserve * margin(0.0)
-    if need <= 0.0:
+    # M_res(w) = a + b w; hi(w) = G eta min(k_t i_max, k_t (U - k_e G w) / R) for w >= 0
+    # (driving quadrant): a concave, piecewise-linear margin, solved piece by piece
+    a = surface.rolling_F0 * pr
+    b = surface.rolling_K_s_per_m * r * pr
+    g, eta = motor.gear_ratio, motor.gear_efficiency
+    kt, ke, res = motor.torque_constant_Nm_per_A, motor.back_emf_V_s_per_rad, motor.resistance_ohm
+    u, imax = motor.supply_voltage_V, motor.current_limit_A
+    margin0 = float(motor.torque_limits(0.0)[1]) - a
+    need = reserve * margin0
+    if need <= 0.0 or margin0 <= 0.0:
         raise UserInputError(
             "motor",
             f"stall wheel torque {motor.stall_wheel_torque_Nm:.3g} N m",
-            f"more than the breakaway moment {surface.rolling_F0 * pr:.3g} N m "
-            "(the motor cannot move the vehicle)",
+            f"more than the breakaway moment {a:.3g} N m (the motor cannot move the vehicle)",
         )
-    lo, hi = 0.0, motor.no_load_wheel_speed_rad_s
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if margin(mid) >= need else (lo, mid)
-    return lo
+    w0 = motor.no_load_wheel_speed_rad_s
+    w_cross = max(0.0, (u - res * imax) / (ke * g)) if np.isfinite(imax) else 0.0
+    if np.isfinite(imax) and w_cross > 0.0:  # current-limited piece: G eta k_t i_max
+        w = (g * eta * kt * imax - a - need) / b if b > 0 else np.inf
+        if w <= w_cross:
+            return float(max(w, 0.0))
+    # back-EMF piece: G eta k_t (U - k_e G w) / R - a - b w = need
+    slope = g * eta * kt * ke * g / res + b
+    w = (g * eta * kt * u / res - a - need) / slope
+    return float(min(max(w, 0.0), w0))
 
 
 class TwistDrive(WheelVelocityDrive):
@@ -258,6 +319,7 @@ class TwistDrive(WheelVelocityDrive):
     ) -> None:
         super().__init__(vehicle, surface, np.zeros(4), period_s, gains, motor)
         self._twist = _command_function(twist, "drive.twist")
+        self._knots = _command_knots(twist)
         if max_wheel_speed_rad_s is None and motor is not None:
             max_wheel_speed_rad_s = sustainable_wheel_speed(motor, vehicle, surface)
         self.max_wheel_speed_rad_s = (
