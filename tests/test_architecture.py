@@ -77,7 +77,10 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "mecanum"
 #: Layers, lowest first: a module may import only from its own layer or below. A module
 #: belongs to the layer of its longest listed prefix.
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("foundation", ("errors", "registry", "io", "limits", "report", "parallel")),
+    (
+        "foundation",
+        ("errors", "registry", "io", "limits", "report", "parallel", "columns", "tablefile"),
+    ),
     ("parameters", ("vehicle", "surface", "kinematics", "motor")),
     # pure models and laws (dynamics, drives, controllers, reference paths, the coast-down
     # model of straight-line motion and the identification's result record)
@@ -99,6 +102,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
         (
             "simulate",
             "trajectory",
+            "streaming",
             "validity",
             "config",
             "identify",

@@ -31,21 +31,21 @@ torques_Nm = [0.1, 0.1, 0.1, 0.1]
 """
 
 REQUIRED_COLUMNS = [
-    "t",
-    "X",
-    "Y",
-    "psi",
-    "vx",
-    "vy",
-    "omega",
-    "phi_dot_1",
-    "phi_dot_2",
-    "phi_dot_3",
-    "phi_dot_4",
-    "M_1",
-    "M_2",
-    "M_3",
-    "M_4",
+    "t_s",
+    "X_m",
+    "Y_m",
+    "psi_rad",
+    "vx_m_s",
+    "vy_m_s",
+    "omega_rad_s",
+    "phi_dot_1_rad_s",
+    "phi_dot_2_rad_s",
+    "phi_dot_3_rad_s",
+    "phi_dot_4_rad_s",
+    "M_1_Nm",
+    "M_2_Nm",
+    "M_3_Nm",
+    "M_4_Nm",
 ]
 
 
@@ -59,7 +59,7 @@ def test_good_scenario_writes_everything(tmp_path: Path, capsys) -> None:
     sc = tmp_path / "s.toml"
     sc.write_text(GOOD)
     out = tmp_path / "out"
-    code, _, err = _run(capsys, "simulate", str(sc), "--out", str(out))
+    code, _, err = _run(capsys, "simulate", str(sc), "--out", str(out), "--plots")
     assert code == 0, err
     df = pd.read_csv(out / "trajectory.csv")
     assert list(df.columns[: len(REQUIRED_COLUMNS)]) == REQUIRED_COLUMNS
@@ -78,7 +78,7 @@ def test_good_scenario_writes_everything(tmp_path: Path, capsys) -> None:
         assert (out / png).stat().st_size > 1000
     # Consistency with physics, not with the code: distance = integral of speed, and the
     # motor work splits into kinetic energy and resistance losses (energy balance).
-    dist = np.trapezoid(np.hypot(df.vx, df.vy), df.t)
+    dist = np.trapezoid(np.hypot(df.vx_m_s, df.vy_m_s), df.t_s)
     assert summary["distance_m"] == pytest.approx(dist, rel=1e-9)
     assert summary["motor_energy_J"] == pytest.approx(
         summary["kinetic_energy_change_J"] + summary["resistance_energy_J"], rel=1e-5
@@ -102,7 +102,7 @@ def test_paper_model_switch(tmp_path: Path, capsys) -> None:
 
     f0 = surface_preset("concrete").rolling_F0
     a0 = 4 * (0.1 - f0 * 16.17 * 0.05) / 0.05 / m_eff
-    assert df.vx[1] / 0.001 == pytest.approx(a0, rel=1e-3)
+    assert df.vx_m_s[1] / 0.001 == pytest.approx(a0, rel=1e-3)
 
 
 BAD = {

@@ -58,9 +58,9 @@ def _signal_during_write(tmp_path: Path, sig: int) -> tuple[subprocess.Popen, bo
     old.write_text(OLD)
     new.write_text(NEW)
     out = tmp_path / "out"
-    assert main(["simulate", str(old), "--out", str(out)]) == 0  # in-process: faster
+    assert main(["simulate", str(old), "--out", str(out), "--plots"]) == 0  # in-process: faster
     proc = subprocess.Popen(
-        [sys.executable, "-m", "mecanum", "simulate", str(new), "--out", str(out)],
+        [sys.executable, "-m", "mecanum", "simulate", str(new), "--out", str(out), "--plots"],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         env=_env(),
@@ -96,7 +96,7 @@ def test_sigkill_then_rerun_removes_the_staging_folder(tmp_path):
     out = tmp_path / "out"
     if hit and proc.returncode == -signal.SIGKILL:
         assert _state(out) in ("old", "new")  # SIGKILL mid-write: the old folder is intact
-    assert main(["simulate", str(tmp_path / "old.toml"), "--out", str(out)]) == 0
+    assert main(["simulate", str(tmp_path / "old.toml"), "--out", str(out), "--plots"]) == 0
     assert _staging(tmp_path) == []
     assert _state(out) == "old"
 

@@ -20,6 +20,8 @@ from .vehicle import Vehicle, Wheel, make_vehicle, paper_table_1, vehicle_preset
 _LAZY = {
     # models and drives
     "MODELS": "dynamics",
+    "simulate_to_file": "streaming",
+    "StreamedRun": "streaming",
     "Motor": "motor",
     "Battery": "motor",
     "WheelVelocityDrive": "drive_modes",

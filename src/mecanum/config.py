@@ -235,7 +235,9 @@ class Scenario(_Table):
         from .limits import check_run_memory
 
         try:
-            check_run_memory(self.duration_s, self.dt_s, self.record_every)
+            check_run_memory(
+                self.duration_s, self.dt_s, self.record_every, streamable=type(self) is Scenario
+            )
         except UserInputError as e:
             raise UserInputError(e.field, e.value, e.allowed, where=where) from None
         n = round(self.duration_s / self.dt_s)

@@ -20,6 +20,7 @@ import numpy as np
 from .drive import Controller, TorqueSchedule, as_drive
 from .dynamics.registry import Prepared, get_model
 from .errors import UserInputError, require_positive
+from .limits import batch_bytes_per_row, check_api_memory, trajectory_bytes_per_row
 from .surface import Surface, surface_preset
 from .trajectory import (
     BASE_COLUMNS,
@@ -62,6 +63,12 @@ def validate_run(duration_s: float, dt_s: float, record_every: int) -> int:
     if record_every < 1 or n_steps % record_every:
         raise UserInputError("record_every", record_every, f"a divisor of the {n_steps} steps")
     return n_steps
+
+
+def _check_memory(rows: int, per_row: int, duration_s: float) -> None:
+    """Refuse a run whose recorded samples would exceed the memory limit (the same guard
+    as the command line's, :mod:`mecanum.limits`)."""
+    check_api_memory(rows * per_row, rows, "duration_s", duration_s)
 
 
 def _initial_state(initial: np.ndarray | Sequence[float] | None, n: int) -> np.ndarray:
@@ -194,6 +201,7 @@ def simulate(
         surface = surface_preset(surface)
     spec = get_model(model)
     n_steps = validate_run(duration_s, dt_s, record_every)
+    _check_memory(n_steps // record_every + 1, trajectory_bytes_per_row(spec.state_dim), duration_s)
     drive = as_drive(drive)
     prep = spec.prepare(vehicle, surface, dt_s, slope_angle_rad, **model_options)
     params = prep.params.row
@@ -330,6 +338,11 @@ def simulate_batch(
         raise UserInputError("surfaces/model", (len(surfs), len(models)), f"one or {n} values")
     specs = {m: get_model(m) for m in models}
     n_steps = validate_run(duration_s, dt_s, record_every)
+    per_row = batch_bytes_per_row(
+        max(sp.state_dim for sp in specs.values()),
+        closed_loop=callable(drive) and not isinstance(drive, TorqueSchedule),
+    )
+    _check_memory((n_steps // record_every + 1) * n, per_row, duration_s)
     prepared: list[Prepared] = [
         specs[m].prepare(v, s, dt_s, 0.0, **model_options)
         for v, s, m in zip(vehicles, surfs, models)

@@ -7,24 +7,27 @@ from __future__ import annotations
 import functools
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 
+from . import columns as C
 from .dynamics import exact
 from .dynamics.layout import PackedRow
 from .dynamics.registry import Model, get_model
 from .errors import UserInputError
-from .io import atomic_write_bytes, atomic_write_text
+from .io import atomic_write_bytes
 from .surface import Surface
 from .vehicle import Vehicle
+
+if TYPE_CHECKING:  # pandas is imported where a DataFrame is made (the CLI needs none)
+    import pandas as pd
 
 #: The registered model with wheel slip, named where a no-slip run exceeds adhesion.
 SLIP_MODEL = "slip"
 
-#: Columns of ``trajectory.csv`` (SI units: s, m, rad, m/s, rad/s, N m, N).
-BASE_COLUMNS = ["t", "X", "Y", "psi", "vx", "vy", "omega"]
+#: The first columns of ``trajectory.csv`` (names and units: :mod:`mecanum.columns`).
+BASE_COLUMNS = C.BASE_COLUMNS
 
 
 @dataclass(frozen=True)
@@ -199,44 +202,50 @@ class Trajectory:
         )
 
     # ---- tables and files -----------------------------------------------------------
-    def to_dataframe(self) -> pd.DataFrame:
-        """All signals as columns (SI units; names as in ``trajectory.csv``)."""
-        cols: dict[str, np.ndarray] = {"t": self.t}
-        for j, n in enumerate(("X", "Y", "psi")):
+    def to_columns(self) -> dict[str, np.ndarray]:
+        """All signals as named 1-D arrays, in the order of ``trajectory.csv`` (names with
+        their SI unit as suffix, :mod:`mecanum.columns`); flags as 0/1 integers."""
+        cols: dict[str, np.ndarray] = {C.T: self.t}
+        for j, n in enumerate(C.POSE):
             cols[n] = self.pose[:, j]
-        for j, n in enumerate(("vx", "vy", "omega")):
+        for j, n in enumerate(C.TWIST):
             cols[n] = self.twist[:, j]
-        for i in range(4):
-            cols[f"phi_dot_{i + 1}"] = self.wheel_rates[:, i]
-        for i in range(4):
-            cols[f"M_{i + 1}"] = self.torques[:, i]
-        for j, n in enumerate(("ax", "ay", "alpha")):
+        for i, n in enumerate(C.WHEEL_RATES):
+            cols[n] = self.wheel_rates[:, i]
+        for i, n in enumerate(C.TORQUES):
+            cols[n] = self.torques[:, i]
+        for j, n in enumerate(C.ACCEL):
             cols[n] = self.accel[:, j]
+        for i, n in enumerate(C.RESISTANCE):
+            cols[n] = self.resistance[:, i]
         for i in range(4):
-            cols[f"M_res_{i + 1}"] = self.resistance[:, i]
-        for i in range(4):
-            cols[f"F_long_{i + 1}"] = self.contact_force[:, i, 0]
-            cols[f"F_lat_{i + 1}"] = self.contact_force[:, i, 1]
-        for i in range(4):
-            cols[f"adhesion_use_{i + 1}"] = self.adhesion_use[:, i]
-        cols["stuck"] = self.stuck.astype(int)
-        for i in range(4):
-            cols[f"stuck_{i + 1}"] = self.stuck_wheels[:, i].astype(int)
-        return pd.DataFrame(cols)
+            cols[C.F_LONG[i]] = self.contact_force[:, i, 0]
+            cols[C.F_LAT[i]] = self.contact_force[:, i, 1]
+        for i, n in enumerate(C.ADHESION_USE):
+            cols[n] = self.adhesion_use[:, i]
+        cols[C.STUCK] = self.stuck.astype(np.int64)
+        for i, n in enumerate(C.STUCK_WHEELS):
+            cols[n] = self.stuck_wheels[:, i].astype(np.int64)
+        return cols
+
+    def to_dataframe(self) -> pd.DataFrame:
+        """All signals as columns (:meth:`to_columns`; names as in ``trajectory.csv``)."""
+        import pandas as pd
+
+        return pd.DataFrame(self.to_columns())
 
     def to_csv(self, path: str | Path) -> Path:
-        """Write :meth:`to_dataframe` as CSV, atomically."""
-        return atomic_write_text(
-            path, self.to_dataframe().to_csv(index=False, float_format="%.10g")
-        )
+        """Write :meth:`to_columns` as CSV (``%.10g``, :mod:`mecanum.tablefile`),
+        atomically."""
+        from .tablefile import csv_bytes
+
+        return atomic_write_bytes(path, csv_bytes(self.to_columns()))
 
     def to_parquet(self, path: str | Path) -> Path:
-        """Write :meth:`to_dataframe` as Parquet (pyarrow), atomically."""
-        import io
+        """Write :meth:`to_columns` as Parquet (pyarrow), atomically."""
+        from .tablefile import parquet_bytes
 
-        buf = io.BytesIO()
-        self.to_dataframe().to_parquet(buf, index=False)
-        return atomic_write_bytes(path, buf.getvalue())
+        return atomic_write_bytes(path, parquet_bytes(self.to_columns()))
 
     def summary(self) -> dict[str, Any]:
         """Headline numbers: steady speed (if reached), time to 2/3 of it, distance, final
@@ -299,32 +308,13 @@ class Trajectory:
         breakaway, linear through the two samples before, reaches 1), so they are good to
         O(dt^2), not only to the sample spacing. A run that starts stuck has no stick time
         for it."""
-        t = self.t
-        st = self.stuck_wheels
         v = self.wheel_rates * self.vehicle.radii_m
         b = self.breakaway_moment
         out: dict[str, dict[str, Any]] = {}
         for i in range(4):
-            s = st[:, i]
-            on = np.nonzero(s[1:] & ~s[:-1])[0] + 1
-            off = np.nonzero(~s[1:] & s[:-1])[0]
-            sticks = []
-            for k in on:
-                tk = float(t[k])
-                if k >= 2 and v[k - 1, i] != v[k - 2, i]:
-                    h = t[k - 1] - t[k - 2]
-                    tk = float(t[k - 1] - v[k - 1, i] * h / (v[k - 1, i] - v[k - 2, i]))
-                    tk = min(max(tk, float(t[k - 1])), float(t[k]))
-                sticks.append(tk)
-            use = np.abs(self.resistance[:, i]) / b[i] if b[i] > 0 else np.zeros(t.size)
-            releases = []
-            for k in off:
-                tk = float(t[k])
-                if k >= 1 and s[k - 1] and use[k] != use[k - 1]:
-                    h = t[k] - t[k - 1]
-                    tk = float(t[k] + (1.0 - use[k]) * h / (use[k] - use[k - 1]))
-                    tk = min(max(tk, float(t[k])), float(t[k + 1]))
-                releases.append(tk)
+            s = self.stuck_wheels[:, i]
+            use = np.abs(self.resistance[:, i]) / b[i] if b[i] > 0 else np.zeros(self.t.size)
+            sticks, releases = stick_slip_transitions(self.t, s, v[:, i], use)
             out[f"wheel_{i + 1}"] = {
                 "stick_times_s": sticks,
                 "release_times_s": releases,
@@ -363,6 +353,36 @@ class Trajectory:
         }
 
 
+def stick_slip_transitions(
+    t: np.ndarray, s: np.ndarray, v: np.ndarray, use: np.ndarray, first_new: int = 0
+) -> tuple[list[float], list[float]]:
+    """Stick and release times of one wheel (see :meth:`Trajectory.stick_slip_events`) from
+    its stuck flags ``s``, rolling speed ``v`` [m/s] and holding use |M_hold| / (F0 P R).
+
+    ``first_new``: count only transitions into samples from this index on (the samples
+    before it are context for the interpolation, as when a streamed run is summarised chunk
+    by chunk)."""
+    on = np.nonzero(s[1:] & ~s[:-1])[0] + 1
+    off = np.nonzero(~s[1:] & s[:-1])[0]
+    sticks = []
+    for k in on[on >= first_new]:
+        tk = float(t[k])
+        if k >= 2 and v[k - 1] != v[k - 2]:
+            h = t[k - 1] - t[k - 2]
+            tk = float(t[k - 1] - v[k - 1] * h / (v[k - 1] - v[k - 2]))
+            tk = min(max(tk, float(t[k - 1])), float(t[k]))
+        sticks.append(tk)
+    releases = []
+    for k in off[off + 1 >= first_new]:
+        tk = float(t[k])
+        if k >= 1 and s[k - 1] and use[k] != use[k - 1]:
+            h = t[k] - t[k - 1]
+            tk = float(t[k] + (1.0 - use[k]) * h / (use[k] - use[k - 1]))
+            tk = min(max(tk, float(t[k])), float(t[k + 1]))
+        releases.append(tk)
+    return sticks, releases
+
+
 def steady_value(t: np.ndarray, y: np.ndarray, window: float = 0.1, tol: float = 5e-3):
     """Steady value of a signal that settles exponentially, or None if it does not settle.
 
@@ -375,9 +395,20 @@ def steady_value(t: np.ndarray, y: np.ndarray, window: float = 0.1, tol: float =
     """
     if t.size < 5 or not np.isfinite(y[-1]) or abs(y[-1]) <= 1e-9:
         return None
-    span = t[-1] - t[0]
-    idx = [int(np.searchsorted(t, t[-1] - k * window * span)) for k in (2, 1, 0)]
+    idx = [int(np.searchsorted(t, x)) for x in steady_sample_times(t[0], t[-1], window)]
     y1, y2, y3 = (float(y[min(i, y.size - 1)]) for i in idx)
+    return steady_from_samples(y1, y2, y3, tol)
+
+
+def steady_sample_times(t0: float, t1: float, window: float = 0.1) -> list[float]:
+    """The three times :func:`steady_value` reads the signal at (the first samples at or
+    after them): the end and ``window`` and twice ``window`` of the run before it."""
+    span = t1 - t0
+    return [t1 - k * window * span for k in (2, 1, 0)]
+
+
+def steady_from_samples(y1: float, y2: float, y3: float, tol: float = 5e-3) -> float | None:
+    """:func:`steady_value` from its three samples (oldest first)."""
     d1, d2 = y2 - y1, y3 - y2
     if abs(d2) <= 1e-12 * abs(y3):
         return y3
@@ -436,6 +467,8 @@ class BatchTrajectory:
     def to_dataframe(self) -> pd.DataFrame:
         """Every vehicle's :meth:`Trajectory.to_dataframe` in long format: a ``vehicle``
         column (0..N-1) before the same columns, one row per vehicle and sample."""
+        import pandas as pd
+
         frames = [tr.to_dataframe() for tr in self.trajectories]
         for k, df in enumerate(frames):
             df.insert(0, "vehicle", k)
@@ -444,6 +477,8 @@ class BatchTrajectory:
     def summary(self) -> pd.DataFrame:
         """One row per vehicle with the scalar quantities of :meth:`Trajectory.summary`
         (nested entries such as the final pose are left out; see each ``batch[k]``)."""
+        import pandas as pd
+
         rows = []
         for tr in self.trajectories:
             s = tr.summary()

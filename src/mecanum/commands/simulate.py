@@ -7,7 +7,9 @@ from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
+from rich.console import Console
 
+from ..errors import UserInputError
 from .options import OUT_HELP, check_choice, choices, model_names, output_dir
 
 METHODS = ("rk4", "reference")
@@ -21,8 +23,12 @@ def run_simulate(
     method: str = "rk4",
     parquet: bool = False,
     quiet: bool = False,
+    plots: bool = False,
 ) -> dict:
-    """Run one scenario and write DIR/trajectory.csv, summary.json and PNG plots.
+    """Run one scenario and write DIR/trajectory.csv, summary.json and (``plots``) PNG
+    plots. A run whose recorded samples would exceed the memory limit
+    (:mod:`mecanum.limits`) is streamed to disk in chunks (:mod:`mecanum.streaming`; no
+    plots then), with a line saying so.
 
     Validates everything (including ``out``) before computing; output is staged and
     replaces ``out`` as a whole only when complete. A run that diverges (a state that stops
@@ -35,9 +41,7 @@ def run_simulate(
     from .. import __version__
     from ..config import load_scenario
     from ..io import atomic_write_json, staged_output_dir
-    from ..limits import require_finite_run
-    from ..plots import save
-    from ..plots.core import plot_path, plot_speeds, plot_wheels
+    from ..limits import check_disk_space, needs_streaming, recorded_rows, require_finite_run
     from ..simulate import simulate
     from ..surface import load_surface_library
 
@@ -51,48 +55,81 @@ def run_simulate(
     library = load_surface_library(surfaces) if surfaces else None
     vehicle = sc.build_vehicle()
     surface = sc.build_surface(library)
+    stream = needs_streaming(sc.duration_s, sc.dt_s, sc.record_every)
+    rows = recorded_rows(sc.duration_s, sc.dt_s, sc.record_every)
+    if stream:
+        if method != "rk4":
+            raise UserInputError("--method", method, "rk4 for a run streamed to disk")
+        check_disk_space(rows, out.parent, "duration_s", sc.duration_s)
+    traj = None
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         # a diverging run overflows; it is reported below as one line, not as warnings
         warnings.simplefilter("ignore", RuntimeWarning)
-        traj = simulate(
-            vehicle,
-            surface,
-            sc.build_drive(),
-            sc.duration_s,
-            sc.dt_s,
+        run_args = (vehicle, surface, sc.build_drive(), sc.duration_s, sc.dt_s)
+        run_kw = dict(
             model=sc.model,
             initial=sc.initial_state(),
-            method=method,
             record_every=sc.record_every,
-            check_validity=False,  # said below, as one line each
             **sc.model_options(),
         )
-        require_finite_run(
-            traj.t, np.concatenate([traj.pose, traj.twist], axis=1), scenario_path.name
-        )
-    summary = traj.summary()
-    summary["scenario"] = str(scenario_path.name)
-    summary["title"] = sc.title
-    summary["vehicle"] = vehicle.describe()
-    summary["surface"] = surface.describe()
-    summary["provenance"] = {"vehicle": vehicle.provenance, "surface": surface.provenance}
-    summary["software"] = {"mecanum": __version__}
+        if not stream:
+            traj = simulate(
+                *run_args,
+                method=method,
+                check_validity=False,  # said below, as one line each
+                **run_kw,
+            )
+            require_finite_run(
+                traj.t, np.concatenate([traj.pose, traj.twist], axis=1), scenario_path.name
+            )
+            summary = traj.summary()
     with staged_output_dir(out, command="simulate") as stage:
-        traj.to_csv(stage / "trajectory.csv")
-        if parquet:
-            traj.to_parquet(stage / "trajectory.parquet")
-        atomic_write_json(stage / "summary.json", summary)
-        label = sc.title or scenario_path.stem
-        save(
-            plot_speeds(traj, f"Fig. 5 - speeds vs time: {label} ({sc.model} model)"),
-            stage / "speeds.png",
-        )
-        save(plot_path(traj, f"Path in the plane: {label} ({sc.model} model)"), stage / "path.png")
-        save(plot_wheels(traj), stage / "wheels.png")
-    if not quiet:
-        _print_summary(summary, out)
-    from rich.console import Console
+        if traj is not None:
+            traj.to_csv(stage / "trajectory.csv")
+            if parquet:
+                traj.to_parquet(stage / "trajectory.parquet")
+        else:
+            from ..streaming import stream_run
+            from ..tablefile import TableWriter
 
+            Console(stderr=True).print(
+                f"streaming to disk: {rows:,.0f} recorded samples would not fit the memory "
+                "limit; the run is written in chunks as it is computed",
+                highlight=False,
+                soft_wrap=True,
+            )
+            with (
+                warnings.catch_warnings(),
+                np.errstate(all="ignore"),
+                TableWriter(
+                    stage / "trajectory.csv", stage / "trajectory.parquet" if parquet else None
+                ) as writer,
+            ):
+                warnings.simplefilter("ignore", RuntimeWarning)
+                summary = stream_run(*run_args, writer, where=scenario_path.name, **run_kw).summary
+        summary["scenario"] = str(scenario_path.name)
+        summary["title"] = sc.title
+        summary["vehicle"] = vehicle.describe()
+        summary["surface"] = surface.describe()
+        summary["provenance"] = {"vehicle": vehicle.provenance, "surface": surface.provenance}
+        summary["software"] = {"mecanum": __version__}
+        atomic_write_json(stage / "summary.json", summary)
+        if plots and traj is not None:
+            from ..plots import save
+            from ..plots.core import plot_path, plot_speeds, plot_wheels
+
+            label = sc.title or scenario_path.stem
+            save(
+                plot_speeds(traj, f"Fig. 5 - speeds vs time: {label} ({sc.model} model)"),
+                stage / "speeds.png",
+            )
+            save(
+                plot_path(traj, f"Path in the plane: {label} ({sc.model} model)"),
+                stage / "path.png",
+            )
+            save(plot_wheels(traj), stage / "wheels.png")
+    if not quiet:
+        _print_summary(summary, out, plots and traj is not None, parquet)
     from ..validity import messages
 
     for _, text in messages(summary):
@@ -100,8 +137,7 @@ def run_simulate(
     return summary
 
 
-def _print_summary(summary: dict, out: Path) -> None:
-    from rich.console import Console
+def _print_summary(summary: dict, out: Path, plots: bool, parquet: bool) -> None:
     from rich.table import Table
 
     def fmt(v: object) -> str:
@@ -130,7 +166,9 @@ def _print_summary(summary: dict, out: Path) -> None:
     ):
         table.add_row(key, fmt(summary.get(key)))
     Console().print(table)
-    Console().print(f"wrote {out}/trajectory.csv, summary.json, speeds.png, path.png, wheels.png")
+    files = ["trajectory.csv"] + ["trajectory.parquet"] * parquet + ["summary.json"]
+    files += ["speeds.png", "path.png", "wheels.png"] * plots
+    Console().print(f"wrote {out}/{', '.join(files)}")
 
 
 def register(app: typer.Typer) -> None:
@@ -159,9 +197,14 @@ def register(app: typer.Typer) -> None:
             ),
         ] = "rk4",
         parquet: Annotated[bool, typer.Option(help="Also write trajectory.parquet.")] = False,
+        plots: Annotated[
+            bool, typer.Option("--plots", help="Also draw speeds.png, path.png, wheels.png.")
+        ] = False,
     ) -> None:
-        """Simulate one scenario: writes OUT/trajectory.csv (t, X, Y, psi, vx, vy, omega,
-        phi_dot_1..4, M_1..4, resistance, contact forces; SI units), OUT/summary.json
-        (steady speed, time to 2/3 of it, distance, final pose, motor and resistance
-        energy) and the plots speeds.png (as the paper's Fig. 5), path.png, wheels.png."""
-        run_simulate(scenario, out, model, surfaces, method, parquet)
+        """Simulate one scenario: writes OUT/trajectory.csv (t_s, X_m, Y_m, psi_rad, vx_m_s,
+        vy_m_s, omega_rad_s, phi_dot_i_rad_s, M_i_Nm, resistance, contact forces; each
+        column's SI unit in its name, docs/units.md), OUT/summary.json (steady speed, time
+        to 2/3 of it, distance, final pose, motor and resistance energy) and, with --plots,
+        speeds.png (as the paper's Fig. 5), path.png, wheels.png. A run too long for the
+        memory limit is streamed to disk."""
+        run_simulate(scenario, out, model, surfaces, method, parquet, plots=plots)
