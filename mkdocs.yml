@@ -91,6 +91,7 @@ plugins:
 nav:
   - Home: index.md
   - Design and conventions: design.md
+  - Units and column names: units.md
   - Models:
       - The models: models.md
       - Wheel slip: slip.md

@@ -118,7 +118,7 @@ def test_trajectory_csv_is_a_log_and_the_cli_writes_the_library(tmp_path, capsys
     assert abs(lib["lab"].rolling_F0 / FLOOR.rolling_F0 - 1) < 1e-3
     assert "preset 'concrete'" in lib["lab"].provenance["all"]
     fit = pd.read_csv(out / "log_fit.csv")
-    assert {"t", "phi_dot_1", "phi_dot_1_fit"} <= set(fit.columns)
+    assert {"t_s", "phi_dot_1_rad_s", "phi_dot_fit_1_rad_s"} <= set(fit.columns)
 
 
 @pytest.mark.parametrize(

@@ -120,8 +120,8 @@ def test_validation_outputs_on_a_small_model(tmp_path):
         assert m["held_out"] == (m["name"] == "curved")
         for model in ("mujoco", "exact"):
             series = pd.read_csv(out / m[model]["series"])
-            assert list(series.columns[:4]) == ["t", "vx", "vy", "omega"]
-            assert series["t"].iloc[-1] == pytest.approx(1.0)
+            assert list(series.columns[:4]) == ["t_s", "vx_m_s", "vy_m_s", "omega_rad_s"]
+            assert series["t_s"].iloc[-1] == pytest.approx(1.0)
     assert "max_rel_error_held_out" in data
     assert data["speed_ratio_reduced_vs_mujoco"] > 1.0
     assert doc["fit"] == ["forward@45", "lateral@45", "rotation@45"]

@@ -215,7 +215,7 @@ def test_cli_writes_every_output(tmp_path):
     import pandas as pd
 
     df = pd.read_csv(out / "trajectory.csv")
-    assert {"cross_track_m", "X_ref", "Y_ref", "M_1"} <= set(df.columns)
+    assert {"cross_track_m", "X_ref_m", "Y_ref_m", "M_1_Nm"} <= set(df.columns)
 
 
 @pytest.mark.parametrize(

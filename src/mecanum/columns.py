@@ -109,6 +109,7 @@ QUANTITIES: tuple[Quantity, ...] = (
     _q("arc_length", "m", "arc length of the closest reference point"),
     _q("X_ref", "m", "world x of the closest reference point"),
     _q("Y_ref", "m", "world y of the closest reference point"),
+    _q("phi_dot_fit", "rad/s", "wheel spin rate of the fitted model (identify-log)", True),
 )
 
 
@@ -151,6 +152,7 @@ D_CROSS_TRACK = col("d_cross_track")
 HEADING_ERROR = col("heading_error")
 ARC_LENGTH = col("arc_length")
 X_REF, Y_REF = col("X_ref"), col("Y_ref")
+WHEEL_RATES_FIT = wheel_cols("phi_dot_fit")
 
 #: The first columns of ``trajectory.csv``.
 BASE_COLUMNS = [T, *POSE, *TWIST]

@@ -1,7 +1,8 @@
 """Numeric tables (name -> 1-D array) to CSV and Parquet, fast and appendable.
 
-CSV numbers are written with ``%.10g`` (ten significant digits: read back, every value is
-within 5e-11 relative of the one computed), integer columns as integers. The text is made
+CSV numbers are written with ``%.11g`` (eleven significant digits: read back, every value
+is within 5e-11 relative of the one computed; ten digits, the ``%.10g`` of the pandas
+writer this replaces, allow 5e-10), integer columns as integers. The text is made
 by one C-level ``%`` per row rather than by pandas, which formats value by value in Python
 (25,000 rows x 43 columns: 0.3 s instead of 3.9 s, measured; ``bench/bench_cli.py``).
 Neither pandas nor matplotlib is imported here; pyarrow only for Parquet.
@@ -20,7 +21,7 @@ from typing import Any
 import numpy as np
 
 #: printf format of a float column (see the module docstring).
-FLOAT_FORMAT = "%.10g"
+FLOAT_FORMAT = "%.11g"
 
 Columns = Mapping[str, np.ndarray]
 

@@ -235,8 +235,8 @@ class Trajectory:
         return pd.DataFrame(self.to_columns())
 
     def to_csv(self, path: str | Path) -> Path:
-        """Write :meth:`to_columns` as CSV (``%.10g``, :mod:`mecanum.tablefile`),
-        atomically."""
+        """Write :meth:`to_columns` as CSV (``%.11g``: within 5e-11 relative,
+        :mod:`mecanum.tablefile`), atomically."""
         from .tablefile import csv_bytes
 
         return atomic_write_bytes(path, csv_bytes(self.to_columns()))

@@ -29,15 +29,17 @@ def _signs(text: str) -> list[float]:
 
 
 def fit_table(estimates) -> str:
-    """CSV text of the measured and fitted wheel speeds along the log (t [s], phi_dot_i and
-    phi_dot_i_fit [rad/s], the fit including its speed offsets)."""
+    """CSV text of the measured and fitted wheel speeds along the log (t_s, phi_dot_i_rad_s
+    and phi_dot_fit_i_rad_s, the fit including its speed offsets; :mod:`mecanum.columns`)."""
     import pandas as pd
 
+    from .. import columns as C
+
     fit = estimates[0].extra["fit"]
-    cols = {"t": fit.t}
+    cols = {C.T: fit.t}
     for i in range(4):
-        cols[f"phi_dot_{i + 1}"] = fit.measured_rates[:, i]
-        cols[f"phi_dot_{i + 1}_fit"] = fit.fitted_rates[:, i]
+        cols[C.WHEEL_RATES[i]] = fit.measured_rates[:, i]
+        cols[C.WHEEL_RATES_FIT[i]] = fit.fitted_rates[:, i]
     return pd.DataFrame(cols).to_csv(index=False, float_format="%.6g")
 
 

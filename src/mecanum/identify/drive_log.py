@@ -1,20 +1,21 @@
 """Drive logs: what a vehicle's own sensors recorded while it drove (wheel torques and wheel
 speeds, optionally odometry), read from a CSV file or a ROS 2 bag.
 
-CSV: the column names of ``trajectory.csv`` (SI units), one row per sample, any sample rate
-(irregular too); other columns are ignored, so a ``trajectory.csv`` written by
-``mecanum simulate`` is itself a log.
+CSV: the column names of ``trajectory.csv`` (SI units in the names, :mod:`mecanum.columns`;
+the bare names of files written before, ``t``, ``M_1``, ``vx``, are accepted too, but not
+both for one quantity), one row per sample, any sample rate (irregular too); other columns
+are ignored, so a ``trajectory.csv`` written by ``mecanum simulate`` is itself a log.
 
-==========================  ===============================================================
-column                      meaning
-==========================  ===============================================================
-t                           time [s], strictly increasing
-M_1 .. M_4                  wheel torques [N m] (wheels 1 FL, 2 FR, 3 RL, 4 RR; positive
-                            rolls the wheel forward)
-phi_dot_1 .. phi_dot_4      wheel speeds [rad/s] (positive rolls the wheel forward)
-vx, vy, omega               optional: body twist from odometry [m/s, m/s, rad/s]
-X, Y, psi                   optional: pose from odometry [m, m, rad]
-==========================  ===============================================================
+================================  =========================================================
+column (or bare name)             meaning
+================================  =========================================================
+t_s (t)                           time [s], strictly increasing
+M_1_Nm .. M_4_Nm (M_1 .. M_4)     wheel torques [N m] (wheels 1 FL, 2 FR, 3 RL, 4 RR;
+                                  positive rolls the wheel forward)
+phi_dot_1_rad_s .. (phi_dot_1 ..) wheel speeds [rad/s] (positive rolls the wheel forward)
+vx_m_s, vy_m_s, omega_rad_s       optional: body twist from odometry [m/s, m/s, rad/s]
+X_m, Y_m, psi_rad                 optional: pose from odometry [m, m, rad]
+================================  =========================================================
 
 Motor currents instead of torques need a motor model (torque constant, gearing, losses),
 which the project does not have yet: such a log is refused with a message that says so.
@@ -39,12 +40,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from .. import columns as C
 from ..errors import UserInputError
 
-TORQUE_COLUMNS = tuple(f"M_{i}" for i in range(1, 5))
-RATE_COLUMNS = tuple(f"phi_dot_{i}" for i in range(1, 5))
-TWIST_COLUMNS = ("vx", "vy", "omega")
-POSE_COLUMNS = ("X", "Y", "psi")
+TORQUE_COLUMNS = C.TORQUES
+RATE_COLUMNS = C.WHEEL_RATES
+TWIST_COLUMNS = C.TWIST
+POSE_COLUMNS = C.POSE
 #: Column names that look like motor currents (refused: no motor model yet).
 CURRENT_COLUMNS = tuple(f"I_{i}" for i in range(1, 5)) + tuple(f"current_{i}" for i in range(1, 5))
 #: Fewest samples we fit (our choice: with 2-3 coefficients and four offsets, fewer
@@ -134,6 +136,10 @@ def parse_log_csv_text(text: str, file: str = "<csv>") -> DriveLog:
     except (pd.errors.ParserError, pd.errors.EmptyDataError) as e:
         raise UserInputError("file", file, f"a CSV table ({str(e).splitlines()[0]})") from None
     df.columns = [str(c).strip() for c in df.columns]
+    found = C.resolve_columns(
+        df.columns, (C.T, *TORQUE_COLUMNS, *RATE_COLUMNS, *TWIST_COLUMNS, *POSE_COLUMNS), file
+    )
+    df = df.rename(columns={old: new for new, old in found.items()})
     cols = set(df.columns)
     if not set(TORQUE_COLUMNS) <= cols and cols & set(CURRENT_COLUMNS):
         raise UserInputError(
@@ -143,11 +149,12 @@ def parse_log_csv_text(text: str, file: str = "<csv>") -> DriveLog:
             "version does not have",
             where=file,
         )
-    for c in ("t", *TORQUE_COLUMNS, *RATE_COLUMNS):
+    for c in (C.T, *TORQUE_COLUMNS, *RATE_COLUMNS):
         if c not in cols:
             raise UserInputError(
-                f"column {c}", "(missing)", "a column of the header (t, M_1..M_4, "
-                "phi_dot_1..phi_dot_4 required)", where=file,
+                f"column {c}", "(missing)", "a column of the header (t_s, M_1_Nm..M_4_Nm, "
+                "phi_dot_1_rad_s..phi_dot_4_rad_s required; or the bare names t, M_1, "
+                "phi_dot_1, ...)", where=file,
             )  # fmt: skip
     for group in (TWIST_COLUMNS, POSE_COLUMNS):
         present = [c for c in group if c in cols]
@@ -164,7 +171,10 @@ def parse_log_csv_text(text: str, file: str = "<csv>") -> DriveLog:
         if bad.size:
             k = int(bad[0])
             raise UserInputError(
-                f"column {c}", raw.iloc[k], "a finite number", where=f"{file}:{k + 2}"
+                f"column {found.get(c, c)}",
+                raw.iloc[k],
+                "a finite number",
+                where=f"{file}:{k + 2}",
             )
         return x
 
@@ -173,13 +183,13 @@ def parse_log_csv_text(text: str, file: str = "<csv>") -> DriveLog:
             return None
         return np.stack([numbers(c) for c in names], axis=1)
 
-    t = numbers("t")
+    t = numbers(C.T)
     bad = np.flatnonzero(~(np.diff(t) > 0))
     if bad.size:
         k = int(bad[0]) + 1
         raise UserInputError(
-            "column t",
-            df["t"].iloc[k].strip(),
+            f"column {found.get(C.T, C.T)}",
+            df[C.T].iloc[k].strip(),
             "times strictly increasing",
             where=f"{file}:{k + 2}",
         )

@@ -42,13 +42,15 @@ class TrackingResult:
 
     def to_dataframe(self):
         """Trajectory columns plus e, de, heading error, arc length, reference point."""
+        from .. import columns as C
+
         df = self.trajectory.to_dataframe()
-        df["cross_track_m"] = self.cross_track
-        df["d_cross_track_m_s"] = self.d_cross_track
-        df["heading_error_rad"] = self.heading_error
-        df["arc_length_m"] = self.arc_length
-        df["X_ref"] = self.ref_point[:, 0]
-        df["Y_ref"] = self.ref_point[:, 1]
+        df[C.CROSS_TRACK] = self.cross_track
+        df[C.D_CROSS_TRACK] = self.d_cross_track
+        df[C.HEADING_ERROR] = self.heading_error
+        df[C.ARC_LENGTH] = self.arc_length
+        df[C.X_REF] = self.ref_point[:, 0]
+        df[C.Y_REF] = self.ref_point[:, 1]
         return df
 
 

@@ -4,7 +4,7 @@ mujoco``).
 
 Outputs in the output directory: ``validation.json`` (schema in docs/validation.md),
 ``validation.csv`` (one row per manoeuvre and contact setting), ``series/*.csv`` (time
-series t, vx, vy, omega, X, Y, psi in SI units, one file per manoeuvre and model),
+series t_s, vx_m_s, vy_m_s, omega_rad_s, X_m, Y_m, psi_rad, one file per manoeuvre and model),
 ``speeds.png`` (speed traces side by side), ``ratios.png`` (MuJoCo / exact ratios and the
 calibrated models' errors), and ``model.xml`` (the MJCF of the first manoeuvre's
 vehicle at the primary contact setting, for MuJoCo's viewer).
@@ -68,9 +68,11 @@ def _run_job(job: _Job) -> dict[str, Any]:
 
 
 def _series_frame(t: np.ndarray, twist: np.ndarray, pose: np.ndarray | None) -> pd.DataFrame:
-    cols = {"t": t, "vx": twist[:, 0], "vy": twist[:, 1], "omega": twist[:, 2]}
+    from .. import columns as C
+
+    cols = {C.T: t, **{n: twist[:, j] for j, n in enumerate(C.TWIST)}}
     if pose is not None:
-        cols.update(X=pose[:, 0], Y=pose[:, 1], psi=pose[:, 2])
+        cols.update({n: pose[:, j] for j, n in enumerate(C.POSE)})
     return pd.DataFrame(cols)
 
 
