@@ -14,6 +14,8 @@ SCRIPTS = [
     "bench_identify.py",
     "bench_study.py",
     "bench_reproduce.py",
+    "bench_cli.py",
+    "bench_scaling.py",
 ]
 
 if __name__ == "__main__":

@@ -1,7 +1,9 @@
 """Rewrite the README's performance table from bench/results.json.
 
 Run after the bench scripts (``python bench/run_all.py`` does both). The table sits between
-the markers ``<!-- perf:start -->`` and ``<!-- perf:end -->`` in README.md.
+the markers ``<!-- perf:start -->`` and ``<!-- perf:end -->`` in README.md; the scaling
+table and its figure (bench/bench_scaling.py) between ``<!-- scaling:start -->`` and
+``<!-- scaling:end -->`` (added after the performance table if the markers are missing).
 """
 
 from __future__ import annotations
@@ -47,6 +49,9 @@ def table(r: dict[str, Any]) -> str:
     quick_cold = _get(r, "reproduce.quick_cold_s")
     study_b = _get(r, "study.batch_kernel_s")
     study_loop = _get(r, "study.baseline_simulate_loop_s")
+    cli = _get(r, "cli.command_s")
+    cli_base = _get(r, "cli.baseline_pandas_csv_and_plots_s")
+    cli_plots = _get(r, "cli.command_with_plots_s")
 
     def ratio(a: Any, b: Any) -> str:
         if a is None or b is None or b == 0:
@@ -77,6 +82,10 @@ def table(r: dict[str, Any]) -> str:
         f" ms | solve_ivp: {_fmt(fit_ivp and fit_ivp * 1e3, '.2f')} ms | {ratio(fit_ivp, fit_cf)}"
         f" | |",
         f"| model-based coast-down fit, 15 trials | {_fmt(fit and fit * 1e3, '.0f')} ms | | | |",
+        f"| `mecanum simulate examples/longitudinal.toml` (25,001 rows), whole command, warm | "
+        f"{_fmt(cli, '.2f')} s; with `--plots` {_fmt(cli_plots, '.2f')} s | pandas `to_csv` "
+        f"and the plots, as before: {_fmt(cli_base, '.2f')} s | {ratio(cli_base, cli)} | "
+        f"<= 1.5 s |",
         f"| `mecanum reproduce`, full, cold (JIT compile included) | {_fmt(rep_cold, '.1f')} s; "
         f"warm {_fmt(rep_warm, '.1f')} s | `--quick` cold: {_fmt(quick_cold, '.1f')} s | | "
         f"< 60 s |",
@@ -84,14 +93,61 @@ def table(r: dict[str, Any]) -> str:
     return "\n".join(rows)
 
 
+def _si(x: float) -> str:
+    for unit, f in (("G", 1e9), ("M", 1e6), ("k", 1e3)):
+        if abs(x) >= f:
+            return f"{x / f:.3g} {unit}"
+    return f"{x:.3g} "
+
+
+def scaling_table(r: dict[str, Any]) -> str:
+    """The scaling section (markdown table and figure link) from results["scaling"], or ""."""
+    sc = r.get("scaling")
+    if not sc:
+        return ""
+    rows = [
+        "How `simulate_batch` grows (exact model, dt = 1 ms; `bench/bench_scaling.py`, "
+        f"{sc.get('cpu_count', '?')} cores):",
+        "",
+        "| vehicles | simulated s | record_every | wall time | vehicle-steps/s | peak memory "
+        "| bytes per recorded value |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for key in ("vehicles", "duration", "record_every"):
+        for x in sc.get(key, {}).get("runs", []):
+            rows.append(
+                f"| {x['vehicles']:,} | {x['duration_s']:g} | {x['record_every']} | "
+                f"{x['wall_s']:.3g} s | {x['vehicle_steps_per_s']:.3g} | "
+                f"{_si(x['peak_traced_bytes'])}B | {x['bytes_per_recorded_value']:.2f} |"
+            )
+    if sc.get("plot"):
+        rows += ["", f"![wall time and peak memory, log-log]({sc['plot']})"]
+    return "\n".join(rows)
+
+
+def _replace(text: str, start: str, end: str, body: str, after: str | None = None) -> str:
+    if start not in text:
+        if after is None or after not in text:
+            return text
+        i = text.index(after) + len(after)
+        return text[:i] + "\n\n" + start + "\n" + body + "\n" + end + text[i:]
+    a, b = text.index(start) + len(start), text.index(end)
+    return text[:a] + "\n" + body + "\n" + text[b:]
+
+
 def main() -> None:
     results = json.loads((ROOT / "bench" / "results.json").read_text())
     readme = ROOT / "README.md"
     text = readme.read_text()
-    start, end = "<!-- perf:start -->", "<!-- perf:end -->"
-    a, b = text.index(start) + len(start), text.index(end)
-    readme.write_text(text[:a] + "\n" + table(results) + "\n" + text[b:])
+    text = _replace(text, "<!-- perf:start -->", "<!-- perf:end -->", table(results))
+    scaling = scaling_table(results)
+    if scaling:
+        text = _replace(
+            text, "<!-- scaling:start -->", "<!-- scaling:end -->", scaling, "<!-- perf:end -->"
+        )
+    readme.write_text(text)
     print(table(results))
+    print(scaling)
 
 
 if __name__ == "__main__":

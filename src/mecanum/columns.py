@@ -36,6 +36,7 @@ UNIT_SUFFIX: dict[str, str] = {
     "W": "W",
     "J": "J",
     "A": "A",
+    "V": "V",
 }
 
 WHEELS = (1, 2, 3, 4)
@@ -110,6 +111,10 @@ QUANTITIES: tuple[Quantity, ...] = (
     _q("X_ref", "m", "world x of the closest reference point"),
     _q("Y_ref", "m", "world y of the closest reference point"),
     _q("phi_dot_fit", "rad/s", "wheel spin rate of the fitted model (identify-log)", True),
+    _q("current", "A", "motor current (inverse dynamics with a motor)", True),
+    _q("voltage", "V", "motor terminal voltage (inverse dynamics with a motor)", True),
+    _q("power", "W", "electrical power drawn by the motor", True),
+    _q("saturated", "", "1 if the motor cannot deliver the torque at that speed, else 0", True),
 )
 
 
@@ -153,6 +158,10 @@ HEADING_ERROR = col("heading_error")
 ARC_LENGTH = col("arc_length")
 X_REF, Y_REF = col("X_ref"), col("Y_ref")
 WHEEL_RATES_FIT = wheel_cols("phi_dot_fit")
+CURRENTS = wheel_cols("current")
+VOLTAGES = wheel_cols("voltage")
+POWERS = wheel_cols("power")
+SATURATED = wheel_cols("saturated")
 
 #: The first columns of ``trajectory.csv``.
 BASE_COLUMNS = [T, *POSE, *TWIST]

@@ -69,25 +69,27 @@ class InverseDynamics:
 
     def to_dataframe(self) -> pd.DataFrame:
         """One row per sample; columns with unit suffixes (``M_1_Nm``, ``phi_dot_1_rad_s``)."""
-        cols: dict[str, np.ndarray] = {"t_s": self.t}
-        for j, name in enumerate(("vx_m_s", "vy_m_s", "omega_rad_s")):
+        from . import columns as C
+
+        cols: dict[str, np.ndarray] = {C.T: self.t}
+        for j, name in enumerate(C.TWIST):
             cols[name] = self.twist[:, j]
         per_wheel = {
-            "phi_dot_{}_rad_s": self.wheel_rates,
-            "M_{}_Nm": self.torques,
-            "M_res_{}_Nm": self.resistance,
-            "adhesion_use_{}": self.adhesion_use,
+            C.WHEEL_RATES: self.wheel_rates,
+            C.TORQUES: self.torques,
+            C.RESISTANCE: self.resistance,
+            C.ADHESION_USE: self.adhesion_use,
         }
         if self.motor is not None:
             per_wheel |= {
-                "current_{}_A": self.current_A,
-                "voltage_{}_V": self.voltage_V,
-                "power_{}_W": self.power_W,
-                "saturated_{}": self.saturated,
+                C.CURRENTS: self.current_A,
+                C.VOLTAGES: self.voltage_V,
+                C.POWERS: self.power_W,
+                C.SATURATED: self.saturated,
             }
-        for pattern, arr in per_wheel.items():
+        for names, arr in per_wheel.items():
             for i in range(4):
-                cols[pattern.format(i + 1)] = arr[:, i]
+                cols[names[i]] = arr[:, i]
         return pd.DataFrame(cols)
 
 

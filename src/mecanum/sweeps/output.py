@@ -221,8 +221,10 @@ def trajectories_frame(t: np.ndarray, states: np.ndarray, cases: np.ndarray) -> 
     """Long table of kept trajectories: case, t_s, X_m, Y_m, psi_rad, vx_m_s, vy_m_s,
     omega_rad_s."""
     n, m = states.shape[:2]
-    cols = ("X_m", "Y_m", "psi_rad", "vx_m_s", "vy_m_s", "omega_rad_s")
-    data: dict[str, np.ndarray] = {"case": np.repeat(cases, m), "t_s": np.tile(t, n)}
+    from .. import columns as C
+
+    cols = (*C.POSE, *C.TWIST)
+    data: dict[str, np.ndarray] = {"case": np.repeat(cases, m), C.T: np.tile(t, n)}
     for j, c in enumerate(cols):
         data[c] = states[:, :, j].ravel()
     return pd.DataFrame(data)
