@@ -3,8 +3,8 @@
 CSV numbers are written with ``%.11g`` (eleven significant digits: read back, every value
 is within 5e-11 relative of the one computed; ten digits, the ``%.10g`` of the pandas
 writer this replaces, allow 5e-10), integer columns as integers. The text is made
-by one C-level ``%`` per row rather than by pandas, which formats value by value in Python
-(25,000 rows x 43 columns: 0.3 s instead of 3.9 s, measured; ``bench/bench_cli.py``).
+by a compiled formatter (:mod:`mecanum.csvformat`) rather than by pandas, which formats
+value by value in Python (``bench/bench_cli.py`` measures both).
 Neither pandas nor matplotlib is imported here; pyarrow only for Parquet.
 
 :class:`TableWriter` appends chunks of rows to an open CSV and/or Parquet file (one Parquet
@@ -25,7 +25,7 @@ FLOAT_FORMAT = "%.11g"
 
 Columns = Mapping[str, np.ndarray]
 
-#: Rows formatted at a time (bounds the temporary Python floats; our choice).
+#: Rows formatted at a time (bounds the temporary buffers; our choice).
 _BLOCK_ROWS = 8192
 
 
@@ -39,15 +39,23 @@ def csv_header(columns: Columns) -> bytes:
 
 
 def csv_rows(columns: Columns) -> bytes:
-    """The rows (no header) of ``columns`` as CSV text, one line per row."""
-    if not columns:
-        return b""
-    arrays = list(columns.values())
-    n = len(arrays[0])
-    if any(len(a) != n for a in arrays):
-        raise ValueError("columns of different lengths")
-    if n == 0:
-        return b""
+    """The rows (no header) of ``columns`` as CSV text, one line per row (compiled,
+    :mod:`mecanum.csvformat`)."""
+    from .csvformat import csv_text
+
+    arrays, n = _check(columns)
+    is_int = np.array([_is_int(np.asarray(a)) for a in arrays])
+    parts = []
+    for a in range(0, n, _BLOCK_ROWS):  # blocks: bounded temporary text buffer
+        block = np.column_stack([np.asarray(c[a : a + _BLOCK_ROWS], np.float64) for c in arrays])
+        parts.append(csv_text(block, is_int))
+    return b"".join(parts)
+
+
+def csv_rows_printf(columns: Columns) -> bytes:
+    """:func:`csv_rows` through Python's printf (``FLOAT_FORMAT``): the reference the
+    compiled writer is tested against, and a baseline for bench/bench_cli.py."""
+    arrays, n = _check(columns)
     fmt = ",".join("%d" if _is_int(np.asarray(a)) else FLOAT_FORMAT for a in arrays)
     parts = []
     for a in range(0, n, _BLOCK_ROWS):  # blocks: the Python floats of a block only
@@ -57,6 +65,14 @@ def csv_rows(columns: Columns) -> bytes:
         ).tolist()
         parts.append(("\n".join([fmt % tuple(r) for r in block]) + "\n").encode())
     return b"".join(parts)
+
+
+def _check(columns: Columns) -> tuple[list[np.ndarray], int]:
+    arrays = [np.asarray(a) for a in columns.values()]
+    n = len(arrays[0]) if arrays else 0
+    if any(len(a) != n for a in arrays):
+        raise ValueError("columns of different lengths")
+    return arrays, n
 
 
 def csv_bytes(columns: Columns) -> bytes:

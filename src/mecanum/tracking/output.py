@@ -42,8 +42,11 @@ def write_tracking_outputs(
     metrics["software"] = {"mecanum": __version__}
     system = result.controller.fuzzy_system()
     with staged_output_dir(out_dir) as stage:
+        from ..io import atomic_write_bytes
+        from ..tablefile import csv_bytes  # the trajectory writer's format (docs/units.md)
+
         df = result.to_dataframe()
-        atomic_write_text(stage / "trajectory.csv", df.to_csv(index=False, float_format="%.10g"))
+        atomic_write_bytes(stage / "trajectory.csv", csv_bytes({c: df[c].to_numpy() for c in df}))
         atomic_write_json(stage / "metrics.json", metrics)
         atomic_write_text(
             stage / "comparison.csv",
