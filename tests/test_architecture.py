@@ -79,7 +79,17 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "mecanum"
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     (
         "foundation",
-        ("errors", "registry", "io", "limits", "report", "parallel", "columns", "tablefile"),
+        (
+            "errors",
+            "registry",
+            "io",
+            "limits",
+            "report",
+            "parallel",
+            "columns",
+            "tablefile",
+            "csvformat",
+        ),
     ),
     ("parameters", ("vehicle", "surface", "kinematics", "motor")),
     # pure models and laws (dynamics, drives, controllers, reference paths, the coast-down
