@@ -7,7 +7,7 @@ the previous way of writing its output measured in the same run:
 * ``baseline``: the same run, summary and files written as the command did before (pandas
   ``DataFrame.to_csv(float_format="%.10g")`` and the three figures, in one process);
 * the CSV writers alone, in this process, on the same 25,001-row table: pandas ``to_csv``
-  against ``tablefile.csv_bytes``;
+  against ``tablefile.csv_bytes`` (compiled) and Python's printf per row;
 * ``python -c "import mecanum.cli"``: the start-up the command pays before it runs.
 
     python bench/bench_cli.py [--repeat 3]
@@ -69,7 +69,7 @@ def _wall(cmd: list[str], repeat: int) -> float:
 def writers(repeat: int) -> dict[str, float]:
     import mecanum
     from mecanum.config import load_scenario
-    from mecanum.tablefile import csv_bytes
+    from mecanum.tablefile import csv_bytes, csv_header, csv_rows_printf
 
     sc = load_scenario(SCENARIO)
     tr = mecanum.simulate(
@@ -77,7 +77,7 @@ def writers(repeat: int) -> dict[str, float]:
     )
     cols = tr.to_columns()
     df = tr.to_dataframe()
-    t_pd, t_new = [], []
+    t_pd, t_new, t_printf = [], [], []
     for _ in range(repeat):
         t0 = time.perf_counter()
         df.to_csv(index=False, float_format="%.10g")
@@ -85,11 +85,15 @@ def writers(repeat: int) -> dict[str, float]:
         t0 = time.perf_counter()
         csv_bytes(cols)
         t_new.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        csv_header(cols) + csv_rows_printf(cols)
+        t_printf.append(time.perf_counter() - t0)
     return {
         "rows": int(tr.t.size),
         "columns": len(cols),
         "pandas_to_csv_s (baseline)": statistics.median(t_pd),
         "tablefile_csv_bytes_s": statistics.median(t_new),
+        "python_printf_rows_s": statistics.median(t_printf),
     }
 
 

@@ -273,3 +273,15 @@ def test_trajectory_notebook_helpers() -> None:
     assert "samples" in repr(tr) and len(repr(tr)) < 300
     with pytest.raises(UserInputError):
         tr.plot("polar")
+
+
+def test_plots_only_when_asked(tmp_path: Path, capsys) -> None:
+    """Without --plots the command writes the table and the summary only (matplotlib is
+    the slowest part of a short run); the printed line lists what was written."""
+    sc = tmp_path / "s.toml"
+    sc.write_text(GOOD)
+    out = tmp_path / "out"
+    code, stdout, err = _run(capsys, "simulate", str(sc), "--out", str(out))
+    assert code == 0, err
+    assert not list(out.glob("*.png"))
+    assert "summary.json" in stdout and "png" not in stdout
