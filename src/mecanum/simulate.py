@@ -354,9 +354,11 @@ def simulate_batch(
     groups: dict[str, np.ndarray] = {
         m: np.array([k for k in range(n) if models[k] == m]) for m in specs
     }
-    states = np.empty((n_rec, n, 6))
+    # one model: the kernel's own arrays are the result (no copy); several: gathered here
+    several = len(groups) > 1
+    states = np.empty((n_rec, n, 6)) if several else np.empty((0, n, 6))
     extra: dict[int, np.ndarray] = {}
-    stuck_steps = np.zeros((n_rec - 1, n), dtype=bool)
+    stuck_steps = np.zeros((n_rec - 1, n) if several else (0, n), dtype=bool)
     m_rec: np.ndarray | None = None
     if isinstance(drive, TorqueSchedule):
         if drive.batch_size not in (1, n):
