@@ -11,8 +11,10 @@ in a fresh process (so that one peak does not hide another): wall time of the
 memory above the process before the call (``ru_maxrss``, Linux) and its peak traced
 allocation (tracemalloc, which numpy reports to). The recorded values are
 ``n_rec x N x 6`` states; bytes per recorded value = traced peak / that count, which
-includes the stuck flags (1 byte per vehicle-sample, 1/6 byte a value) and the prepared
-parameter rows.
+includes the stuck flags (1 byte per vehicle-sample, 1/6 byte a value) and the per-vehicle
+set-up (vehicles, prepared parameter rows: it dominates short runs of many vehicles); the
+marginal cost, the slope of the peak against the recorded values over the duration series,
+is what recording itself costs.
 
 The baseline in the same run is the kernel's own output (``n_rec x N x 6 x 8`` bytes):
 a ratio of 1.0 means no copy beyond it.
@@ -135,12 +137,18 @@ def main() -> None:
                 f"{r['peak_traced_bytes'] / 1e6:9.2f} {r['states_bytes (baseline)'] / 1e6:10.2f} "
                 f"{r['bytes_per_recorded_value']:8.2f}"
             )
-    big = [r for k in res for r in res[k]["runs"] if r["recorded_values"] >= 1_000_000]
-    res["max_bytes_per_recorded_value_above_1e6_values"] = (
-        max(r["bytes_per_recorded_value"] for r in big) if big else None
+    # what one more recorded value costs: the slope of the peak against the recorded values
+    # between the two longest runs of the duration series (the per-vehicle set-up, which
+    # dominates short runs of many vehicles, cancels)
+    a, b = res["duration"]["runs"][-2:]
+    res["marginal_bytes_per_recorded_value"] = (b["peak_traced_bytes"] - a["peak_traced_bytes"]) / (
+        b["recorded_values"] - a["recorded_values"]
     )
-    print("bytes per recorded value (runs of >= 1e6 values):",
-          res["max_bytes_per_recorded_value_above_1e6_values"])  # fmt: skip
+    print(
+        "bytes per recorded value, marginal (peak slope over the duration series): "
+        f"{res['marginal_bytes_per_recorded_value']:.2f} (the states alone: 8, the stuck flags "
+        "1/6)"
+    )
     res["cpu_count"] = os.cpu_count()
     if args.plot:
         plot(res, args.plot)

@@ -120,6 +120,14 @@ def scaling_table(r: dict[str, Any]) -> str:
                 f"{x['wall_s']:.3g} s | {x['vehicle_steps_per_s']:.3g} | "
                 f"{_si(x['peak_traced_bytes'])}B | {x['bytes_per_recorded_value']:.2f} |"
             )
+    if sc.get("marginal_bytes_per_recorded_value") is not None:
+        rows += [
+            "",
+            "Recording costs "
+            f"{sc['marginal_bytes_per_recorded_value']:.2f} bytes per recorded value (the slope "
+            "of the peak over the duration series: the 8-byte state value and the stuck flag, "
+            "no copy); short runs of many vehicles are dominated by the per-vehicle set-up.",
+        ]
     if sc.get("plot"):
         rows += ["", f"![wall time and peak memory, log-log]({sc['plot']})"]
     return "\n".join(rows)
