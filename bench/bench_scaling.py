@@ -97,7 +97,7 @@ def plot(res: dict, path: Path) -> None:
         ax.set_ylabel("wall time [s] / peak memory [MB]")
         ax.set_title(res[key]["title"])
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(loc="upper left", fontsize=8)
+        ax.legend(loc="best", fontsize=8)
     fig.suptitle("simulate_batch scaling (exact model, dt = 1 ms, 2 cores)")
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
@@ -107,7 +107,13 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--max-vehicles", type=int, default=100_000)
     ap.add_argument("--plot", type=Path, default=ROOT / "docs" / "img" / "scaling.png")
+    ap.add_argument(
+        "--replot", action="store_true", help="only redraw the figure from bench/results.json"
+    )
     args = ap.parse_args()
+    if args.replot:
+        plot(json.loads((ROOT / "bench" / "results.json").read_text())["scaling"], args.plot)
+        return
     ns = [n for n in (1, 10, 100, 1_000, 10_000, 100_000) if n <= args.max_vehicles]
     res: dict = {}
     # vehicles: 0.2 s each (our choice: 1e5 vehicles x 200 steps stays a few seconds)
