@@ -7,7 +7,9 @@ from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
+from rich.console import Console
 
+from ..errors import UserInputError
 from .options import (
     OUT_HELP,
     VEHICLE_HELP,
@@ -30,9 +32,13 @@ def run_simulate(
     method: str = "rk4",
     parquet: bool = False,
     quiet: bool = False,
+    plots: bool = False,
     vehicle_spec: str | None = None,
 ) -> dict:
-    """Run one scenario and write DIR/trajectory.csv, summary.json and PNG plots.
+    """Run one scenario and write DIR/trajectory.csv, summary.json and (``plots``) PNG
+    plots. A run whose recorded samples would exceed the memory limit
+    (:mod:`mecanum.limits`) is streamed to disk in chunks (:mod:`mecanum.streaming`; no
+    plots then), with a line saying so.
 
     Validates everything (including ``out``) before computing; output is staged and
     replaces ``out`` as a whole only when complete. A run that diverges (a state that stops
@@ -45,9 +51,7 @@ def run_simulate(
     from .. import __version__
     from ..config import load_scenario
     from ..io import atomic_write_json, staged_output_dir
-    from ..limits import require_finite_run
-    from ..plots import save
-    from ..plots.core import plot_path, plot_speeds, plot_wheels
+    from ..limits import check_disk_space, needs_streaming, recorded_rows, require_finite_run
     from ..simulate import simulate
     from ..surface import load_surface_library
 
@@ -64,57 +68,102 @@ def run_simulate(
     vehicle = sc.build_vehicle()
     surface = sc.build_surface(library)
     drive_cmd = _drive_command(sc, method)  # drive train: [drive] mode and [motor]
+    stream = needs_streaming(sc.duration_s, sc.dt_s, sc.record_every)
+    rows = recorded_rows(sc.duration_s, sc.dt_s, sc.record_every)
+    if stream:
+        if drive_cmd is not None:
+            raise UserInputError(
+                "duration_s",
+                sc.duration_s,
+                f"a drive-train run whose {rows:,.0f} recorded samples fit the memory limit "
+                "(raise record_every or MECANUM_MEMORY_LIMIT)",
+            )
+        if method != "rk4":
+            raise UserInputError("--method", method, "rk4 for a run streamed to disk")
+        check_disk_space(rows, out.parent, "duration_s", sc.duration_s)
+    traj = None
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         # a diverging run overflows; it is reported below as one line, not as warnings
         warnings.simplefilter("ignore", RuntimeWarning)
-        run = simulate if drive_cmd is None else _drive_runner(drive_cmd)
-        traj = run(
-            vehicle,
-            surface,
-            sc.build_drive() if drive_cmd is None else drive_cmd,
-            sc.duration_s,
-            sc.dt_s,
+        run_args = (vehicle, surface, sc.build_drive(), sc.duration_s, sc.dt_s)
+        run_kw = dict(
             model=sc.model,
             initial=sc.initial_state(),
-            **({"method": method} if drive_cmd is None else {}),
             record_every=sc.record_every,
-            check_validity=False,  # said below, as one line each
             **sc.model_options(),
         )
-        require_finite_run(
-            traj.t, np.concatenate([traj.pose, traj.twist], axis=1), scenario_path.name
-        )
-    summary = traj.summary()
-    summary["scenario"] = str(scenario_path.name)
-    summary["title"] = sc.title
-    summary["vehicle"] = vehicle.describe()
-    summary["surface"] = surface.describe()
-    summary["provenance"] = {"vehicle": vehicle.provenance, "surface": surface.provenance}
-    summary["software"] = {"mecanum": __version__}
-    from ..vehicle import inherited_keys
+        if drive_cmd is not None:
+            from ..drive_sim import simulate_drive
 
-    summary["vehicle_inherited_keys"] = inherited_keys(vehicle)
-    drive_record = traj.meta.get("drive")
-    if drive_record is not None:
-        summary["drive"] = drive_record.summary()
+            traj = simulate_drive(
+                vehicle, surface, drive_cmd, sc.duration_s, sc.dt_s, check_validity=False, **run_kw
+            )
+        elif not stream:
+            traj = simulate(
+                *run_args,
+                method=method,
+                check_validity=False,  # said below, as one line each
+                **run_kw,
+            )
+        if traj is not None:
+            require_finite_run(
+                traj.t, np.concatenate([traj.pose, traj.twist], axis=1), scenario_path.name
+            )
+            summary = traj.summary()
+    drive_record = traj.meta.get("drive") if traj is not None else None
     with staged_output_dir(out, command="simulate") as stage:
-        traj.to_csv(stage / "trajectory.csv")
-        if parquet:
-            traj.to_parquet(stage / "trajectory.parquet")
-        atomic_write_json(stage / "summary.json", summary)
-        if drive_record is not None:
-            _write_drive_csv(stage / "drive.csv", drive_record)
-        label = sc.title or scenario_path.stem
-        save(
-            plot_speeds(traj, f"Fig. 5 - speeds vs time: {label} ({sc.model} model)"),
-            stage / "speeds.png",
-        )
-        save(plot_path(traj, f"Path in the plane: {label} ({sc.model} model)"), stage / "path.png")
-        save(plot_wheels(traj), stage / "wheels.png")
-    if not quiet:
-        _print_summary(summary, out)
-    from rich.console import Console
+        if traj is not None:
+            traj.to_csv(stage / "trajectory.csv")
+            if parquet:
+                traj.to_parquet(stage / "trajectory.parquet")
+        else:
+            from ..streaming import stream_run
+            from ..tablefile import TableWriter
 
+            Console(stderr=True).print(
+                f"streaming to disk: {rows:,.0f} recorded samples would not fit the memory "
+                "limit; the run is written in chunks as it is computed",
+                highlight=False,
+                soft_wrap=True,
+            )
+            with (
+                warnings.catch_warnings(),
+                np.errstate(all="ignore"),
+                TableWriter(
+                    stage / "trajectory.csv", stage / "trajectory.parquet" if parquet else None
+                ) as writer,
+            ):
+                warnings.simplefilter("ignore", RuntimeWarning)
+                summary = stream_run(*run_args, writer, where=scenario_path.name, **run_kw).summary
+        summary["scenario"] = str(scenario_path.name)
+        summary["title"] = sc.title
+        summary["vehicle"] = vehicle.describe()
+        summary["surface"] = surface.describe()
+        summary["provenance"] = {"vehicle": vehicle.provenance, "surface": surface.provenance}
+        summary["software"] = {"mecanum": __version__}
+        from ..vehicle import inherited_keys
+
+        summary["vehicle_inherited_keys"] = inherited_keys(vehicle)
+        if drive_record is not None:
+            summary["drive"] = drive_record.summary()
+            _write_drive_csv(stage / "drive.csv", drive_record)
+        atomic_write_json(stage / "summary.json", summary)
+        if plots and traj is not None:
+            from ..plots import save
+            from ..plots.core import plot_path, plot_speeds, plot_wheels
+
+            label = sc.title or scenario_path.stem
+            save(
+                plot_speeds(traj, f"Fig. 5 - speeds vs time: {label} ({sc.model} model)"),
+                stage / "speeds.png",
+            )
+            save(
+                plot_path(traj, f"Path in the plane: {label} ({sc.model} model)"),
+                stage / "path.png",
+            )
+            save(plot_wheels(traj), stage / "wheels.png")
+    if not quiet:
+        _print_summary(summary, out, plots and traj is not None, parquet)
     from ..validity import messages
 
     note = inherited_vehicle_note(vehicle)
@@ -128,24 +177,12 @@ def run_simulate(
 def _drive_command(sc, method: str):
     """The scenario's drive train (None: plain torques, the plain kernel); the compiled
     drive loop is a fixed-step run, so ``--method reference`` is refused with it."""
-    from ..errors import UserInputError
-
     cmd = sc.build_drive_command()
     if cmd is not None and method != "rk4":
         raise UserInputError(
             "--method", method, "rk4 with a drive train ([drive] mode or [motor] given)"
         )
     return cmd
-
-
-def _drive_runner(cmd):
-    """simulate()'s call shape for a drive-train run (:func:`mecanum.simulate_drive`)."""
-    from ..drive_sim import simulate_drive
-
-    def run(vehicle, surface, _cmd, duration_s, dt_s, **kw):
-        return simulate_drive(vehicle, surface, cmd, duration_s, dt_s, **kw)
-
-    return run
 
 
 def _write_drive_csv(path: Path, record) -> None:
@@ -157,8 +194,7 @@ def _write_drive_csv(path: Path, record) -> None:
     atomic_write_text(path, pd.DataFrame(record.to_columns()).to_csv(index=False))
 
 
-def _print_summary(summary: dict, out: Path) -> None:
-    from rich.console import Console
+def _print_summary(summary: dict, out: Path, plots: bool, parquet: bool) -> None:
     from rich.table import Table
 
     def fmt(v: object) -> str:
@@ -187,9 +223,12 @@ def _print_summary(summary: dict, out: Path) -> None:
     ):
         table.add_row(key, fmt(summary.get(key)))
     Console().print(table)
-    Console().print(f"wrote {out}/trajectory.csv, summary.json, speeds.png, path.png, wheels.png")
     for note in (summary.get("drive") or {}).get("notes", []):
         Console().print(f"note: {note}", highlight=False, markup=False, soft_wrap=True)
+    files = ["trajectory.csv"] + ["trajectory.parquet"] * parquet + ["summary.json"]
+    files += ["speeds.png", "path.png", "wheels.png"] * plots
+    files += ["drive.csv"] * ("drive" in summary)
+    Console().print(f"wrote {out}/{', '.join(files)}")
 
 
 def register(app: typer.Typer) -> None:
@@ -218,13 +257,20 @@ def register(app: typer.Typer) -> None:
             ),
         ] = "rk4",
         parquet: Annotated[bool, typer.Option(help="Also write trajectory.parquet.")] = False,
+        plots: Annotated[
+            bool, typer.Option("--plots", help="Also draw speeds.png, path.png, wheels.png.")
+        ] = False,
         vehicle: Annotated[
             Optional[str],  # noqa: UP045
             typer.Option("--vehicle", metavar="PRESET|FILE.toml", help=VEHICLE_HELP),
         ] = None,
     ) -> None:
-        """Simulate one scenario: writes OUT/trajectory.csv (t, X, Y, psi, vx, vy, omega,
-        phi_dot_1..4, M_1..4, resistance, contact forces; SI units), OUT/summary.json
-        (steady speed, time to 2/3 of it, distance, final pose, motor and resistance
-        energy) and the plots speeds.png (as the paper's Fig. 5), path.png, wheels.png."""
-        run_simulate(scenario, out, model, surfaces, method, parquet, vehicle_spec=vehicle)
+        """Simulate one scenario: writes OUT/trajectory.csv (t_s, X_m, Y_m, psi_rad, vx_m_s,
+        vy_m_s, omega_rad_s, phi_dot_i_rad_s, M_i_Nm, resistance, contact forces; each
+        column's SI unit in its name, docs/units.md), OUT/summary.json (steady speed, time
+        to 2/3 of it, distance, final pose, motor and resistance energy) and, with --plots,
+        speeds.png (as the paper's Fig. 5), path.png, wheels.png. A run too long for the
+        memory limit is streamed to disk."""
+        run_simulate(
+            scenario, out, model, surfaces, method, parquet, plots=plots, vehicle_spec=vehicle
+        )
