@@ -85,7 +85,8 @@ def run_simulate(
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         # a diverging run overflows; it is reported below as one line, not as warnings
         warnings.simplefilter("ignore", RuntimeWarning)
-        run_args = (vehicle, surface, sc.build_drive(), sc.duration_s, sc.dt_s)
+        drive = sc.build_drive() if drive_cmd is None else drive_cmd
+        run_args = (vehicle, surface, drive, sc.duration_s, sc.dt_s)
         run_kw = dict(
             model=sc.model,
             initial=sc.initial_state(),
@@ -95,9 +96,7 @@ def run_simulate(
         if drive_cmd is not None:
             from ..drive_sim import simulate_drive
 
-            traj = simulate_drive(
-                vehicle, surface, drive_cmd, sc.duration_s, sc.dt_s, check_validity=False, **run_kw
-            )
+            traj = simulate_drive(*run_args, check_validity=False, **run_kw)
         elif not stream:
             traj = simulate(
                 *run_args,
