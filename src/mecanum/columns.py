@@ -111,10 +111,14 @@ QUANTITIES: tuple[Quantity, ...] = (
     _q("X_ref", "m", "world x of the closest reference point"),
     _q("Y_ref", "m", "world y of the closest reference point"),
     _q("phi_dot_fit", "rad/s", "wheel spin rate of the fitted model (identify-log)", True),
-    _q("current", "A", "motor current (inverse dynamics with a motor)", True),
+    _q("current", "A", "motor current (drive.csv; inverse dynamics with a motor)", True),
     _q("voltage", "V", "motor terminal voltage (inverse dynamics with a motor)", True),
     _q("power", "W", "electrical power drawn by the motor", True),
     _q("saturated", "", "1 if the motor cannot deliver the torque at that speed, else 0", True),
+    _q("phi_dot_cmd", "rad/s", "commanded wheel spin rate of a drive train (drive.csv)", True),
+    _q("electrical_energy", "J", "electrical energy drawn by the four motors since t = 0"),
+    _q("twist_scale", "", "factor a twist command was scaled by to keep wheels in limits"),
+    _q("state_of_charge", "", "battery state of charge, 0..1"),
 )
 
 

@@ -245,22 +245,24 @@ class DriveRecord:
         return out
 
     def to_columns(self) -> dict[str, np.ndarray]:
-        """Per-sample columns for drive.csv (t_s, per wheel: command, rate, saturated,
+        """Per-sample columns for drive.csv (t_s, per wheel: phi_dot_cmd, phi_dot, saturated,
         current, power; total electrical energy; twist scale; state of charge)."""
-        cols: dict[str, np.ndarray] = {"t_s": self.t}
+        from .columns import col
+
+        cols: dict[str, np.ndarray] = {col("t"): self.t}
         power = self.power_W
         for i in range(4):
             n = i + 1
-            cols[f"w_cmd_{n}_rad_s"] = self.command[:, i]
-            cols[f"w_{n}_rad_s"] = self.rates[:, i]
-            cols[f"saturated_{n}"] = self.saturated[:, i].astype(int)
-            cols[f"current_{n}_A"] = self.current_A[:, i]
-            cols[f"power_{n}_W"] = power[:, i]
-        cols["electrical_energy_J"] = self.electrical_energy
-        cols["twist_scale"] = self.scale
+            cols[col("phi_dot_cmd", n)] = self.command[:, i]
+            cols[col("phi_dot", n)] = self.rates[:, i]
+            cols[col("saturated", n)] = self.saturated[:, i].astype(int)
+            cols[col("current", n)] = self.current_A[:, i]
+            cols[col("power", n)] = power[:, i]
+        cols[col("electrical_energy")] = self.electrical_energy
+        cols[col("twist_scale")] = self.scale
         soc = self.state_of_charge()
         if soc is not None:
-            cols["state_of_charge"] = soc
+            cols[col("state_of_charge")] = soc
         return cols
 
 
