@@ -6,6 +6,8 @@ from __future__ import annotations
 import subprocess
 import sys
 
+import pytest
+
 import mecanum as mc
 
 
@@ -50,3 +52,26 @@ def test_presets_by_name() -> None:
     assert (a.pose == b.pose).all()
     batch = mc.simulate_batch(["paper-table-1"] * 2, ["marble", "wood"], [0.1] * 4, 1.0)
     assert len(batch) == 2
+
+
+def test_trajectory_plot_draws_on_the_callers_axes_and_figure():
+    """Trajectory.plot takes ax= (speeds, path) or fig= (wheels) and returns what it drew on,
+    without touching the backend (the README's notebook promise)."""
+    import matplotlib
+    from matplotlib.figure import Figure
+
+    import mecanum as mc
+
+    backend = matplotlib.get_backend()
+    traj = mc.simulate("paper-table-1", "concrete", [0.1] * 4, 0.2, 1e-3)
+    fig = Figure()
+    ax = fig.add_subplot()
+    assert traj.plot("path", ax=ax) is ax
+    assert traj.plot("speeds", ax=ax) is ax
+    other = Figure()
+    assert traj.plot("wheels", fig=other) is other
+    with pytest.raises(mc.UserInputError):
+        traj.plot("wheels", ax=ax)
+    with pytest.raises(mc.UserInputError):
+        traj.plot("bogus")
+    assert matplotlib.get_backend() == backend

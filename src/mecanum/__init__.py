@@ -20,6 +20,7 @@ from .vehicle import Vehicle, Wheel, make_vehicle, paper_table_1, vehicle_preset
 _LAZY = {
     # models and drives
     "MODELS": "dynamics",
+    "UserInputError": "errors",
     "simulate_to_file": "streaming",
     "StreamedRun": "streaming",
     "Motor": "motor",

@@ -59,6 +59,14 @@ class StreamedRun:
     csv_path: Path | None = None
     parquet_path: Path | None = None
 
+    def __repr__(self) -> str:
+        files = ", ".join(str(p) for p in (self.csv_path, self.parquet_path) if p is not None)
+        return (
+            f"StreamedRun(model={self.summary.get('model')!r}, {self.rows:,} samples in "
+            f"{self.chunks} chunks -> {files or 'no file'}, "
+            f"distance {self.summary.get('distance_m', float('nan')):.4g} m)"
+        )
+
 
 def simulate_to_file(
     vehicle: Vehicle | str,

@@ -182,16 +182,24 @@ class Trajectory:
         return 0.5 * np.einsum("ni,ij,nj->n", self.twist, mm, self.twist)
 
     # ---- notebook conveniences -----------------------------------------------------
-    def plot(self, kind: str = "speeds", title: str | None = None):
-        """A matplotlib Figure of this run: ``"speeds"`` (vx, vy, yaw rate vs time, as the
-        paper's Fig. 5), ``"path"`` (X-Y plane) or ``"wheels"`` (rates, torques, resistance,
-        adhesion use)."""
+    def plot(self, kind: str = "speeds", title: str | None = None, *, ax=None, fig=None):
+        """Draw this run: ``"speeds"`` (vx, vy, yaw rate vs time, as the paper's Fig. 5) or
+        ``"path"`` (X-Y plane) on ``ax`` (default: a new figure), returning the Axes; or
+        ``"wheels"`` (rates, torques, resistance, adhesion use; several panels) on ``fig``
+        (a Figure or SubFigure; default: a new one), returning it. Never changes the
+        matplotlib backend."""
         from .plots import core
 
-        makers = {"speeds": core.plot_speeds, "path": core.plot_path, "wheels": core.plot_wheels}
-        if kind not in makers:
-            raise UserInputError("kind", kind, f"one of {sorted(makers)}")
-        return makers[kind](self, title)
+        if kind in ("speeds", "path"):
+            if fig is not None:
+                raise UserInputError("fig", "a figure", f"ax= for kind {kind!r} (one Axes)")
+            maker = core.plot_speeds if kind == "speeds" else core.plot_path
+            return maker(self, title, ax=ax)
+        if kind == "wheels":
+            if ax is not None:
+                raise UserInputError("ax", "an Axes", "fig= for kind 'wheels' (four panels)")
+            return core.plot_wheels(self, title, fig=fig)
+        raise UserInputError("kind", kind, "one of ['path', 'speeds', 'wheels']")
 
     def __repr__(self) -> str:
         return (
