@@ -42,6 +42,7 @@ from scipy.integrate import solve_ivp
 
 from _results import merge_results  # noqa: E402
 from mecanum.drive import TorqueSchedule
+from mecanum.dynamics import get_model
 from mecanum.dynamics import kernel as K
 from mecanum.dynamics.integrate import run_batch
 from mecanum.simulate import prepare, simulate, simulate_batch
@@ -55,7 +56,8 @@ BATCH_N = 10_000
 BATCH_DURATION_S = 2.0  # our choice: 2e7 vehicle-steps per repeat, ~1 s
 REPEATS = 5
 TARGET_SIM_S_PER_S = 5_000.0  # issue 2 target
-TARGET_VEHICLE_STEPS_PER_S = 2e7  # issue 2 target (2 cores)
+TARGET_VEHICLE_STEPS_PER_S = 2e7  # issue 2 target (2 cores), end to end (issue 15)
+TARGET_BLOCKED_KERNEL = 4e7  # issue 15: the blocked kernel alone
 
 _COLD_SCRIPT = """
 import time
@@ -162,8 +164,12 @@ def bench_batch(surf) -> dict:
     torques = TORQUES * rng.uniform(0.9, 1.3, (BATCH_N, 4))
     n_steps = int(round(BATCH_DURATION_S / DT_S))
     t0 = time.perf_counter()
-    params = np.stack([prepare(v, surf, "exact", DT_S)[1] for v in vehicles])
+    params_loop = np.stack([prepare(v, surf, "exact", DT_S)[1] for v in vehicles])
+    t_prepare_loop = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    params, _ = get_model("exact").prepare_batch(vehicles, [surf] * BATCH_N, DT_S)
     t_prepare = time.perf_counter() - t0
+    assert np.allclose(params, params_loop, rtol=1e-12, atol=1e-14)
     sched = TorqueSchedule.constant(torques)
     s0 = np.zeros((BATCH_N, 6))
 
@@ -190,6 +196,7 @@ def bench_batch(surf) -> dict:
         "steps": n_steps,
         "threads": nb.get_num_threads(),
         "prepare_wall_s": t_prepare,
+        "prepare_one_by_one_wall_s": t_prepare_loop,
         "kernel_wall_s": {"best": k_best, "median": k_med},
         "kernel_vehicle_steps_per_s": work / k_med,
         "simulate_batch_wall_s": {"best": a_best, "median": a_med},
@@ -277,12 +284,14 @@ def _print_table(res: dict) -> None:
         (
             f"batch {b['vehicles']:,} x {b['steps']} steps: kernel ({b['threads']} threads)",
             f"{b['kernel_vehicle_steps_per_s']:.3g} veh-steps/s",
-            f"target {res['targets']['vehicle_steps_per_s']:.0e}",
+            f"target {TARGET_BLOCKED_KERNEL:.0e}",
         ),
         (
             "batch: simulate_batch (lazy results)",
-            f"{b['simulate_batch_vehicle_steps_per_s']:.3g} veh-steps/s",
-            f"(set-up of {b['vehicles']:,} vehicles {b['prepare_wall_s']:.2f} s)",
+            f"{b['simulate_batch_vehicle_steps_per_s']:.3g} veh-steps/s target "
+            f"{TARGET_VEHICLE_STEPS_PER_S:.0e}",
+            f"(set-up of {b['vehicles']:,} vehicles {b['prepare_wall_s']:.2f} s batched, "
+            f"{b['prepare_one_by_one_wall_s']:.2f} s one by one)",
         ),
         (
             "first call, empty numba cache",

@@ -31,9 +31,9 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from mecanum.drive import TorqueSchedule
-from mecanum.dynamics import kernel as exact_kernel
+from mecanum.dynamics import integrate as exact_integrate
 from mecanum.dynamics.slip import pack_slip, run_slip_batch, simulate_slip, slip_rhs
-from mecanum.simulate import prepare
+from mecanum.simulate import prepare, simulate, simulate_batch
 from mecanum.surface import SURFACE_PRESETS
 from mecanum.vehicle import paper_table_1
 
@@ -75,7 +75,7 @@ def main() -> None:
     e0 = np.zeros((1, 6))
 
     def exact_run():
-        exact_kernel.run_batch(
+        exact_integrate.run_batch(
             e0, 0.0, DT_S, n_steps, 1, sched.times_s, sched.torques_Nm, exact_params[None]
         )
 
@@ -92,6 +92,7 @@ def main() -> None:
     cpu_kernel = min(a for a, _ in cpu_pairs)
     cpu_exact = min(b for _, b in cpu_pairs)
     t_sim = _best(lambda: simulate_slip(veh, floor, TORQUES, DURATION_S, DT_S))
+    t_api = _best(lambda: simulate(veh, floor, TORQUES, DURATION_S, DT_S, model="slip"))
 
     rng = np.random.default_rng(1)
     vehicles = [paper_table_1(rng.uniform(30.0, 60.0, 4)) for _ in range(BATCH_N)]
@@ -106,6 +107,13 @@ def main() -> None:
 
     batch_run()
     t_batch = _best(batch_run, 3)
+
+    def batch_api():  # the registry's path: simulate_batch(model="slip"), lazy results
+        simulate_batch(
+            vehicles, floor, btq[:, 0], BATCH_DURATION_S, DT_S, model="slip", record_every=record
+        )
+
+    t_batch_api = _best(batch_api, 2)
 
     t_eval = np.arange(int(round(SCIPY_DURATION_S / DT_S)) + 1) * DT_S
     m = TORQUES.copy()
@@ -140,7 +148,13 @@ def main() -> None:
         f"{'met' if DURATION_S / cpu_kernel >= TARGET_SIM_S_PER_S else 'NOT met'}"
     )
     print(f"  simulate_slip (all):    {rate_sim:10,.0f} simulated s per wall s")
+    print(f"  simulate(model='slip'): {DURATION_S / t_api:10,.0f} simulated s per wall s")
     print(f"  batch {BATCH_N} vehicles:    {BATCH_N * b_steps / t_batch:10.3g} vehicle-steps per s")
+    print(
+        f"  simulate_batch(model='slip'), {BATCH_N} vehicles incl. set-up: "
+        f"{BATCH_N * b_steps / t_batch_api:.3g} vehicle-steps per s "
+        f"({BATCH_N * BATCH_DURATION_S / t_batch_api:,.0f} simulated vehicle-s per wall s)"
+    )
     print("  baseline, scipy solve_ivp of slip_rhs (same RHS, 1 ms output grid):")
     for method, kw, rate, nfev, ok in scipy_rows:
         tol = ", ".join(f"{k} {v:g}" for k, v in kw.items()) or "default tolerances"

@@ -205,14 +205,15 @@ def simulate(
             raise UserInputError(
                 "drive", f"batch of {drive.batch_size}", "one schedule for one vehicle"
             )
-        torques = drive.at(t)[0]
         if method == "rk4":
             states, stuck = spec.run_batch(
                 s0, 0.0, dt_s, n_steps, record_every, drive.times_s, drive.torques_Nm, params[None]
             )
             states = states[:, 0]
+            torques = drive.at(t)[0]
             stuck = np.concatenate([[spec.initially_stuck(s0[0], torques[0], params)], stuck[:, 0]])
         else:
+            torques = drive.at(t)[0]
             states, stuck = spec.reference(s0[0], t, drive, params, rtol, atol)
     else:
         period = dt_s if control_period_s is None else control_period_s
@@ -330,17 +331,42 @@ def simulate_batch(
         raise UserInputError("surfaces/model", (len(surfs), len(models)), f"one or {n} values")
     specs = {m: get_model(m) for m in models}
     n_steps = validate_run(duration_s, dt_s, record_every)
-    prepared: list[Prepared] = [
-        specs[m].prepare(v, s, dt_s, 0.0, **model_options)
-        for v, s, m in zip(vehicles, surfs, models)
-    ]
     s0 = _initial_state(initial, n)
     t = np.arange(n_steps // record_every + 1) * dt_s * record_every
     n_rec = t.size
     drive = as_drive(drive)
-    groups: dict[str, np.ndarray] = {
-        m: np.array([k for k in range(n) if models[k] == m]) for m in specs
-    }
+    model_arr = np.array(models, dtype=object)
+    groups: dict[str, np.ndarray] = {m: np.flatnonzero(model_arr == m) for m in specs}
+    # the vehicles made ready per model: rows (vectorised where the model allows) and the
+    # vehicles with the loads used; per-vehicle Prepared objects only on demand
+    rows_of: dict[str, np.ndarray] = {}
+    loaded: list[Vehicle | None] = [None] * n
+    for m, idx in groups.items():
+        spec = specs[m]
+        if spec.prepare_batch is not None:
+            rows, vehs = spec.prepare_batch(
+                [vehicles[k] for k in idx], [surfs[k] for k in idx], dt_s, 0.0, **model_options
+            )
+        else:
+            preps = [spec.prepare(vehicles[k], surfs[k], dt_s, 0.0, **model_options) for k in idx]
+            rows = np.stack([p.params.row for p in preps])
+            vehs = [p.vehicle for p in preps]
+        rows_of[m] = rows
+        for j, k in enumerate(idx):
+            loaded[k] = vehs[j]
+    pos_in_group = np.empty(n, dtype=np.int64)
+    for idx in groups.values():
+        pos_in_group[idx] = np.arange(idx.size)
+
+    def row_of(k: int) -> np.ndarray:
+        return rows_of[models[k]][pos_in_group[k]]
+
+    def init_of(m: str, idx: np.ndarray) -> np.ndarray:
+        spec = specs[m]
+        if spec.initial_state is None:
+            return s0[idx]
+        return np.stack([spec.initial_state(loaded[k], s0[k]) for k in idx])
+
     states = np.empty((n_rec, n, 6))
     extra: dict[int, np.ndarray] = {}
     stuck_steps = np.zeros((n_rec - 1, n), dtype=bool)
@@ -350,33 +376,27 @@ def simulate_batch(
             raise UserInputError("drive", f"batch of {drive.batch_size}", f"1 or {n} schedules")
         for m, idx in groups.items():
             knot_m = drive.torques_Nm if drive.batch_size == 1 else drive.torques_Nm[idx]
-            rows = np.stack([prepared[k].params.row for k in idx])
-            s_init = np.concatenate(
-                [_model_state(specs[m], prepared[k].vehicle, s0[k : k + 1]) for k in idx]
-            )
             st, sk = specs[m].run_batch(
-                s_init, 0.0, dt_s, n_steps, record_every, drive.times_s, knot_m, rows
-            )
+                init_of(m, idx), 0.0, dt_s, n_steps, record_every, drive.times_s, knot_m,
+                rows_of[m],
+            )  # fmt: skip
             if len(groups) == 1:
                 states, stuck_steps = st, sk
             else:
                 states[:, idx] = st[:, :, :6]
                 stuck_steps[:, idx] = sk
-            for j, k in enumerate(idx):
-                if st.shape[2] > 6:
+            if st.shape[2] > 6:
+                for j, k in enumerate(idx):
                     extra[int(k)] = st[:, j, 6:]
     else:
         if len(specs) > 1:
             raise UserInputError("model", sorted(specs), "one model for a closed-loop batch")
         spec = specs[models[0]]
         period = dt_s if control_period_s is None else control_period_s
-        rows = np.stack([p.params.row for p in prepared])
-        s_init = np.concatenate(
-            [_model_state(spec, prepared[k].vehicle, s0[k : k + 1]) for k in range(n)]
-        )
         states, stuck, m_rec = _closed_loop(
-            spec, drive, s_init, rows, dt_s, n_steps, record_every, period, "rk4", 0.0, 0.0
-        )
+            spec, drive, init_of(models[0], groups[models[0]]), rows_of[models[0]], dt_s,
+            n_steps, record_every, period, "rk4", 0.0, 0.0,
+        )  # fmt: skip
         stuck_steps = stuck[1:]
     full_states = states
 
@@ -391,7 +411,7 @@ def simulate_batch(
     def build(k: int) -> Trajectory:
         m_k = torques_of(k)
         spec = specs[models[k]]
-        row = prepared[k].params.row
+        row = row_of(k)
         st_k = (
             full_states[:, k]
             if k not in extra
@@ -407,8 +427,8 @@ def simulate_batch(
             st_k,
             m_k,
             stuck_k,
-            prepared[k].params,
-            prepared[k].vehicle,
+            row,
+            loaded[k],
             surfs[k],
             models[k],
             dt_s,

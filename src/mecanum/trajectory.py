@@ -415,19 +415,32 @@ class BatchTrajectory:
     t: np.ndarray
     states: np.ndarray
     build: Any = field(repr=False, compare=False)  # k -> Trajectory
+    #: Trajectories built so far, by vehicle index (each is built on first use only).
+    _built: dict[int, Trajectory] = field(
+        default_factory=dict, init=False, repr=False, compare=False
+    )
 
     def __len__(self) -> int:
         return int(self.states.shape[1])
 
-    @functools.cached_property
+    @property
     def trajectories(self) -> tuple[Trajectory, ...]:
-        return tuple(self.build(k) for k in range(len(self)))
+        """Every vehicle's :class:`Trajectory` (builds those not built yet)."""
+        return tuple(self[k] for k in range(len(self)))
 
     def __getitem__(self, i: int) -> Trajectory:
-        return self.trajectories[i]
+        n = len(self)
+        k = int(i)
+        if not -n <= k < n:
+            raise IndexError(f"vehicle {i} of a batch of {n}")
+        k %= n
+        tr = self._built.get(k)
+        if tr is None:
+            tr = self._built[k] = self.build(k)
+        return tr
 
     def __iter__(self):
-        return iter(self.trajectories)
+        return (self[k] for k in range(len(self)))
 
     def stack(self, name: str) -> np.ndarray:
         """A signal of every vehicle stacked: e.g. ``stack("twist")`` -> (N, n, 3)."""

@@ -8,6 +8,9 @@ both locate its events (a wheel reaching zero speed, a stuck wheel breaking loos
 
 from __future__ import annotations
 
+import sys
+from collections.abc import Callable
+
 import numpy as np
 
 from ..drive import TorqueSchedule
@@ -28,7 +31,43 @@ THREADED_MIN_BATCH = 32
 MAX_EVENT_HOPS = 10_000
 
 
-def run_batch(
+#: Compile time of a cold cache, per kernel family, on a 2-core machine (our measurement,
+#: for the progress line only) [s].
+COMPILE_ESTIMATE_S = {"serial": 10, "blocked": 30, "slip": 15}
+
+_announced: set[str] = set()
+
+
+def _is_cold(dispatcher) -> bool:
+    """True if a numba ``cache=True`` dispatcher has nothing compiled in this process and
+    no valid cache index on disk (its first call will compile). Reads numba's cache
+    index the way numba does (same source stamp and version); False if numba's internals
+    differ from what this expects (the notice is then skipped, nothing else changes)."""
+    try:
+        if dispatcher.overloads:
+            return False
+        return not dispatcher._cache._cache_file._load_index()
+    except Exception:  # noqa: BLE001 - a progress line must never break a run
+        return False
+
+
+def announce_compile(family: str, *dispatchers) -> None:
+    """Print one progress line to stderr before the first call of compiled kernels whose
+    numba cache is cold (first use in a fresh environment); silent when the cache holds
+    them (every later process) and after the first notice of a process."""
+    if family in _announced or not any(_is_cold(d) for d in dispatchers):
+        return
+    _announced.add(family)
+    est = COMPILE_ESTIMATE_S.get(family, 20)
+    print(
+        f"mecanum: compiling the dynamics kernels (first use only, ~{est} s)...",
+        file=sys.stderr,
+        flush=True,
+    )
+
+
+def call_batch_kernel(
+    fn: Callable[..., None],
     state0: np.ndarray,
     t0: float,
     dt: float,
@@ -37,24 +76,20 @@ def run_batch(
     knot_t: np.ndarray,
     knot_m: np.ndarray,
     params: np.ndarray,
+    stuck_shape_tail: tuple[int, ...] = (),
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Integrate a batch; returns (states (n_rec, N, 6), stuck (n_rec - 1, N) bool).
+    """Marshal the arguments of a compiled batch integrator (every model's kernels share
+    the signature ``fn(state0, t0, dt, n_steps, record_every, knot_t, knot_m, params, out,
+    stuck)``), allocate its outputs and call it once: one compiled specialisation per
+    kernel (float64 C arrays, Python scalars as float / int).
 
-    Picks the serial kernel below :data:`THREADED_MIN_BATCH` vehicles, the threaded one up
-    to :data:`BLOCKED_MIN_BATCH`, and the blocked kernel of :mod:`.kernel_blocked` (1.5x
-    faster per vehicle-step; agrees to rounding) above.
-    """
+    Returns (states (n_rec, N, n_state), stuck (n_rec - 1, N, *stuck_shape_tail) bool),
+    n_rec = n_steps // record_every + 1."""
     state0 = np.ascontiguousarray(state0, dtype=np.float64)
     n = state0.shape[0]
     n_rec = n_steps // record_every + 1
-    out = np.empty((n_rec, n, K.STATE_DIM))
-    stuck = np.zeros((max(n_rec - 1, 0), n), dtype=np.bool_)
-    if n >= BLOCKED_MIN_BATCH:
-        fn = rk4_batch_blocked
-    elif n >= THREADED_MIN_BATCH:
-        fn = K.rk4_batch_parallel
-    else:
-        fn = K.rk4_batch_serial
+    out = np.empty((n_rec, n, state0.shape[1]))
+    stuck = np.zeros((max(n_rec - 1, 0), n, *stuck_shape_tail), dtype=np.bool_)
     fn(
         state0,
         float(t0),
@@ -68,6 +103,33 @@ def run_batch(
         stuck,
     )
     return out, stuck
+
+
+def run_batch(
+    state0: np.ndarray,
+    t0: float,
+    dt: float,
+    n_steps: int,
+    record_every: int,
+    knot_t: np.ndarray,
+    knot_m: np.ndarray,
+    params: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Integrate a batch; returns (states (n_rec, N, 6), stuck (n_rec - 1, N) bool).
+
+    Picks the serial kernel below :data:`THREADED_MIN_BATCH` vehicles, the threaded one up
+    to :data:`BLOCKED_MIN_BATCH`, and the blocked kernel of :mod:`.kernel_blocked` (SIMD
+    over vehicles, wheels held at rest included; agrees to rounding) above.
+    """
+    n = len(state0)
+    if n >= BLOCKED_MIN_BATCH:
+        fn, family = rk4_batch_blocked, "blocked"
+    elif n >= THREADED_MIN_BATCH:
+        fn, family = K.rk4_batch_parallel, "blocked"
+    else:
+        fn, family = K.rk4_batch_serial, "serial"
+    announce_compile(family, fn, K.outputs_modes, K.is_stuck)
+    return call_batch_kernel(fn, state0, t0, dt, n_steps, record_every, knot_t, knot_m, params)
 
 
 def initially_stuck(s0: np.ndarray, torques0: np.ndarray, params: np.ndarray) -> bool:

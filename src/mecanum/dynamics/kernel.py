@@ -34,6 +34,13 @@ inside the step by bisection on the step length (:data:`BISECTIONS` halvings: th
 time to ~1e-15 of the step), integrates to it, re-solves the mode there and continues with
 the rest of the step. A vehicle with all four wheels stuck is at rest (JR has rank 3) and
 is held exactly.
+
+The common step (:func:`_step_one_mode`) skips the mode solve and the bisection: when every
+wheel rolls, or the wheels at rest form a set S with G_SS of full rank whose margin is met,
+it steps in that mode with the tabulated projection P_S = I - B_res X_S JR_S and accepts
+the step if the end test finds no event (the general path would have taken the same
+step). Compile time: only small leaf functions are inlined at numba level; the stage
+function, the event test and the mode solve are calls (docs/models.md, performance notes).
 """
 
 from __future__ import annotations
@@ -69,6 +76,9 @@ IRANK = _L.offset("JR_rank3")  # 1.0 if JR has rank 3
 G0 = _L.offset("G")  # G = JR B_res, 4 x 4
 XM0 = _L.offset("X_modes")  # 16 x 4 x 4 pseudo-inverses per stuck set
 NM0 = _L.offset("N_modes")  # 16 x 4 null vectors per stuck set
+PM0 = _L.offset("P_modes")  # 16 x 3 x 3 projections I - B_res X_S JR_S per stuck set
+HM0 = _L.offset("H_modes")  # 16 x 4 x 3 holding moments per unit free acceleration
+SM0 = _L.offset("simple_modes")  # 16 flags: G_SS of full rank
 N_PARAMS = _L.size
 
 STATE_DIM = 6
@@ -85,14 +95,12 @@ MAX_EVENTS = 16
 NULL_TOL = 1e-12
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
-def _torques4_side(t, knot_t, knot_m, k, left):
-    """Piecewise-linear torque schedule of vehicle k at time t (held outside the knots),
-    as a 4-tuple [N m]. At a repeated knot time (a step) ``left`` picks the value before
-    the step (for the end of an integration step), otherwise the value after it."""
+@nb.njit(cache=True, error_model="numpy", nogil=True)
+def _torques_knots(t, knot_t, knot_m, kk, left):
+    """:func:`_torques4_side` for a schedule with more than one knot (a call, not inlined:
+    the searchsorted is rare work and much IR)."""
     n = knot_t.shape[0]
-    kk = k if knot_m.shape[0] > 1 else 0
-    if n == 1 or t < knot_t[0] or (t == knot_t[0] and not left):
+    if t < knot_t[0] or (t == knot_t[0] and not left):
         j = 0
         w = 0.0
     elif t > knot_t[n - 1] or (t == knot_t[n - 1] and not left):
@@ -116,6 +124,18 @@ def _torques4_side(t, knot_t, knot_m, k, left):
         u * knot_m[kk, j, 2] + w * knot_m[kk, j + 1, 2],
         u * knot_m[kk, j, 3] + w * knot_m[kk, j + 1, 3],
     )
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+def _torques4_side(t, knot_t, knot_m, k, left):
+    """Piecewise-linear torque schedule of vehicle k at time t (held outside the knots),
+    as a 4-tuple [N m]. At a repeated knot time (a step) ``left`` picks the value before
+    the step (for the end of an integration step), otherwise the value after it.
+    Constant torques (one knot) inline; a schedule with knots by :func:`_torques_knots`."""
+    kk = k if knot_m.shape[0] > 1 else 0
+    if knot_t.shape[0] == 1:
+        return knot_m[kk, 0, 0], knot_m[kk, 0, 1], knot_m[kk, 0, 2], knot_m[kk, 0, 3]
+    return _torques_knots(t, knot_t, knot_m, kk, left)
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
@@ -210,30 +230,24 @@ def _res_one(p, i, vx, vy, om, smask, sg):
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
 def _afree(p, vx, vy, om, bm0, bm1, bm2, smask, s0, s1, s2, s3):
     """Body acceleration with the resistance of every wheel outside the stuck set
-    ``smask`` (Coulomb signs s0..s3) and no moment on the stuck ones."""
-    q0 = _res_one(p, 0, vx, vy, om, smask, s0)
-    q1 = _res_one(p, 1, vx, vy, om, smask, s1)
-    q2 = _res_one(p, 2, vx, vy, om, smask, s2)
-    q3 = _res_one(p, 3, vx, vy, om, smask, s3)
-    a0 = (
-        om * (vy * p[CX0] - vx * p[CY0])
-        + bm0
-        - (p[BR0] * q0 + p[BR0 + 1] * q1 + p[BR0 + 2] * q2 + p[BR0 + 3] * q3)
-    )
-    a1 = (
-        om * (vy * p[CX0 + 1] - vx * p[CY0 + 1])
-        + bm1
-        - (p[BR0 + 4] * q0 + p[BR0 + 5] * q1 + p[BR0 + 6] * q2 + p[BR0 + 7] * q3)
-    )
-    a2 = (
-        om * (vy * p[CX0 + 2] - vx * p[CY0 + 2])
-        + bm2
-        - (p[BR0 + 8] * q0 + p[BR0 + 9] * q1 + p[BR0 + 10] * q2 + p[BR0 + 11] * q3)
-    )
+    ``smask`` (Coulomb signs s0..s3) and no moment on the stuck ones.
+
+    Written as a loop over the wheels (not four inlined calls): a quarter of the IR for
+    numba to type at every use (compile time), unrolled by LLVM all the same."""
+    a0 = om * (vy * p[CX0] - vx * p[CY0]) + bm0
+    a1 = om * (vy * p[CX0 + 1] - vx * p[CY0 + 1]) + bm1
+    a2 = om * (vy * p[CX0 + 2] - vx * p[CY0 + 2]) + bm2
+    for i in range(4):
+        if (smask >> i) & 1 == 0:
+            v = p[JR0 + 3 * i] * vx + p[JR0 + 3 * i + 1] * vy + p[JR0 + 3 * i + 2] * om
+            q = rolling_moment(p[PRK0 + i], p[PRF0 + i], v, _sel(i, s0, s1, s2, s3))
+            a0 -= p[BR0 + i] * q
+            a1 -= p[BR0 + 4 + i] * q
+            a2 -= p[BR0 + 8 + i] * q
     return a0, a1, a2
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+@nb.njit(cache=True, error_model="numpy", nogil=True)
 def _hold(p, smask, a0, a1, a2):
     """Minimum-norm holding moments h (4; zero outside the stuck set) that keep the stuck
     wheels' rolling speeds at zero, given the free acceleration a [N m]."""
@@ -249,7 +263,7 @@ def _hold(p, smask, a0, a1, a2):
     return h0, h1, h2, h3
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+@nb.njit(cache=True, error_model="numpy", nogil=True)
 def _bounded(p, smask, h0, h1, h2, h3):
     """Holding moments within the bounds where the null space allows, and the holding
     margin (>= 0 iff every stuck wheel can be held within its breakaway moment) [N m].
@@ -295,18 +309,31 @@ def _bounded(p, smask, h0, h1, h2, h3):
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
 def _acc_mode(p, vx, vy, om, bm0, bm1, bm2, smask, s0, s1, s2, s3):
     """Body acceleration (vx', vy', omega') in the mode (stuck set ``smask``, Coulomb
-    signs s0..s3 of the other wheels) from the twist and the drive term B M + a_ext."""
+    signs s0..s3 of the other wheels) from the twist and the drive term B M + a_ext:
+    the free acceleration projected by P_S = I - B_res X_S JR_S (the minimum-norm holding
+    moments' effect, tabulated per set)."""
     a0, a1, a2 = _afree(p, vx, vy, om, bm0, bm1, bm2, smask, s0, s1, s2, s3)
     if smask == 0:
         return a0, a1, a2
-    h0, h1, h2, h3 = _hold(p, smask, a0, a1, a2)
+    b = PM0 + 9 * smask
+    return (
+        p[b] * a0 + p[b + 1] * a1 + p[b + 2] * a2,
+        p[b + 3] * a0 + p[b + 4] * a1 + p[b + 5] * a2,
+        p[b + 6] * a0 + p[b + 7] * a1 + p[b + 8] * a2,
+    )
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+def _margin_simple(p, smask, a0, a1, a2):
+    """Holding margin min_S (b_i - |h_i|) of a stuck set whose G_SS has full rank
+    (``simple_modes``), with h = H_S a_free [N m]; >= 0 iff every wheel of S is held."""
+    b = HM0 + 12 * smask
+    mg = 1e300
     for i in range(4):
         if (smask >> i) & 1:
-            h = _sel(i, h0, h1, h2, h3)
-            a0 -= p[BR0 + i] * h
-            a1 -= p[BR0 + 4 + i] * h
-            a2 -= p[BR0 + 8 + i] * h
-    return a0, a1, a2
+            h = p[b + 3 * i] * a0 + p[b + 3 * i + 1] * a1 + p[b + 3 * i + 2] * a2
+            mg = min(mg, p[PRF0 + i] - abs(h))
+    return mg
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
@@ -385,7 +412,7 @@ def _release(p, smask, s0, s1, s2, s3, vx, vy, om, bm0, bm1, bm2):
     return smask, s0, s1, s2, s3
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+@nb.njit(cache=True, error_model="numpy", nogil=True)
 def _mode(p, vx, vy, om, bm0, bm1, bm2):
     """The mode at a state: (stuck set, candidate set, Coulomb signs s0..s3).
 
@@ -402,9 +429,10 @@ def _mode(p, vx, vy, om, bm0, bm1, bm2):
     return smask, cand, s0, s1, s2, s3
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+@nb.njit(cache=True, error_model="numpy", nogil=True)
 def _sub_mode(p, x, y, ps, vx, vy, om, t, tau, knot_t, knot_m, k, smask, s0, s1, s2, s3):
-    """One fixed-mode RK4 step of length tau from t; returns the new state (6-tuple)."""
+    """One fixed-mode RK4 step of length tau from t; returns the new state (6-tuple).
+    Stuck set ``smask`` (0: every wheel rolls), Coulomb signs s0..s3 of the others."""
     h = 0.5 * tau
     m0, m1, m2, m3 = _torques4(t, knot_t, knot_m, k)
     d0, d1, d2 = _drive(p, m0, m1, m2, m3)
@@ -457,78 +485,6 @@ def _sub_mode(p, x, y, ps, vx, vy, om, t, tau, knot_t, knot_m, k, smask, s0, s1,
     )
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
-def _acc_rolling(p, vx, vy, om, bm0, bm1, bm2, smask, s0, s1, s2, s3):
-    """:func:`_acc_mode` with no stuck wheel (``smask`` ignored): no branches."""
-    a0 = om * (vy * p[CX0] - vx * p[CY0]) + bm0
-    a1 = om * (vy * p[CX0 + 1] - vx * p[CY0 + 1]) + bm1
-    a2 = om * (vy * p[CX0 + 2] - vx * p[CY0 + 2]) + bm2
-    q0 = rolling_moment(p[PRK0], p[PRF0], _v(p, 0, vx, vy, om), s0)
-    q1 = rolling_moment(p[PRK0 + 1], p[PRF0 + 1], _v(p, 1, vx, vy, om), s1)
-    q2 = rolling_moment(p[PRK0 + 2], p[PRF0 + 2], _v(p, 2, vx, vy, om), s2)
-    q3 = rolling_moment(p[PRK0 + 3], p[PRF0 + 3], _v(p, 3, vx, vy, om), s3)
-    a0 -= p[BR0] * q0 + p[BR0 + 1] * q1 + p[BR0 + 2] * q2 + p[BR0 + 3] * q3
-    a1 -= p[BR0 + 4] * q0 + p[BR0 + 5] * q1 + p[BR0 + 6] * q2 + p[BR0 + 7] * q3
-    a2 -= p[BR0 + 8] * q0 + p[BR0 + 9] * q1 + p[BR0 + 10] * q2 + p[BR0 + 11] * q3
-    return a0, a1, a2
-
-
-@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
-def _sub_rolling(p, x, y, ps, vx, vy, om, t, tau, knot_t, knot_m, k, smask, s0, s1, s2, s3):
-    """:func:`_sub` with every wheel rolling (no stuck set): the hot path, written out
-    with the branch-free :func:`_acc_rolling` (a function argument would not inline)."""
-    h = 0.5 * tau
-    m0, m1, m2, m3 = _torques4(t, knot_t, knot_m, k)
-    d0, d1, d2 = _drive(p, m0, m1, m2, m3)
-    c0 = math.cos(ps)
-    sn0 = math.sin(ps)
-    varying = knot_t.shape[0] > 1
-    # stage 1
-    a3, a4, a5 = _acc_rolling(p, vx, vy, om, d0, d1, d2, smask, s0, s1, s2, s3)
-    a0 = vx * c0 - vy * sn0
-    a1 = vx * sn0 + vy * c0
-    if varying:  # time-varying torques: drive term at the mid and end times
-        m0, m1, m2, m3 = _torques4(t + h, knot_t, knot_m, k)
-        d0, d1, d2 = _drive(p, m0, m1, m2, m3)
-    # stage 2
-    bvx = vx + h * a3
-    bvy = vy + h * a4
-    bom = om + h * a5
-    cb, sb = rotate_small(c0, sn0, h * om)
-    b3, b4, b5 = _acc_rolling(p, bvx, bvy, bom, d0, d1, d2, smask, s0, s1, s2, s3)
-    b0 = bvx * cb - bvy * sb
-    b1 = bvx * sb + bvy * cb
-    # stage 3
-    cvx = vx + h * b3
-    cvy = vy + h * b4
-    com = om + h * b5
-    cc, sc = rotate_small(c0, sn0, h * bom)
-    c3, c4, c5 = _acc_rolling(p, cvx, cvy, com, d0, d1, d2, smask, s0, s1, s2, s3)
-    cx0 = cvx * cc - cvy * sc
-    cx1 = cvx * sc + cvy * cc
-    if varying:
-        # end of the step: the value just before t + tau (a step there belongs to the next)
-        m0, m1, m2, m3 = _torques4_side(t + tau, knot_t, knot_m, k, True)
-        d0, d1, d2 = _drive(p, m0, m1, m2, m3)
-    # stage 4
-    dvx = vx + tau * c3
-    dvy = vy + tau * c4
-    dom = om + tau * c5
-    cd, sd = rotate_small(c0, sn0, tau * com)
-    d3, d4, d5 = _acc_rolling(p, dvx, dvy, dom, d0, d1, d2, smask, s0, s1, s2, s3)
-    e0 = dvx * cd - dvy * sd
-    e1 = dvx * sd + dvy * cd
-    w = tau / 6.0
-    return (
-        x + w * (a0 + 2.0 * b0 + 2.0 * cx0 + e0),
-        y + w * (a1 + 2.0 * b1 + 2.0 * cx1 + e1),
-        ps + w * (om + 2.0 * bom + 2.0 * com + dom),
-        vx + w * (a3 + 2.0 * b3 + 2.0 * c3 + d3),
-        vy + w * (a4 + 2.0 * b4 + 2.0 * c4 + d4),
-        om + w * (a5 + 2.0 * b5 + 2.0 * c5 + d5),
-    )
-
-
 @nb.njit(cache=True, error_model="numpy", nogil=True)
 def _sub(p, x, y, ps, vx, vy, om, t, tau, knot_t, knot_m, k, smask, s0, s1, s2, s3):
     """One fixed-mode RK4 step of length tau from t; returns the new state (6-tuple)."""
@@ -555,8 +511,64 @@ def _event(p, vx, vy, om, t_end, knot_t, knot_m, k, smask, cand, s0, s1, s2, s3)
     m0, m1, m2, m3 = _torques4_side(t_end, knot_t, knot_m, k, True)
     bm0, bm1, bm2 = _drive(p, m0, m1, m2, m3)
     a0, a1, a2 = _afree(p, vx, vy, om, bm0, bm1, bm2, smask, s0, s1, s2, s3)
+    if p[SM0 + smask] > 0.5:  # unique holding moments: no null space to move along
+        return _margin_simple(p, smask, a0, a1, a2) < 0.0
     h0, h1, h2, h3 = _hold(p, smask, a0, a1, a2)
     return _bounded(p, smask, h0, h1, h2, h3)[4] < 0.0
+
+
+#: :func:`_event` inlined into the hot path (the general path calls the plain one).
+_event_inline = nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)(
+    _event.py_func
+)
+
+
+@nb.njit(cache=True, error_model="numpy", nogil=True)
+def _step_one_mode(p, x, y, ps, vx, vy, om, t, dt, knot_t, knot_m, k):
+    """The common step: the mode at its start (every wheel rolling, or a stuck set whose
+    holding moments are unique and within their bounds) holds to its end, with no event
+    inside. Returns (new state, True), or (anything, False) when the step needs the event
+    handling of :func:`_step_events`.
+
+    The test is exact, not a heuristic: a step is accepted here only if the general path
+    would solve the same mode at its start (the candidates are the wheels at rest; they
+    all stay stuck when the margin is met and G_SS has full rank) and would find no event
+    at its end (rolling wheels keep their signs, the stuck wheels' margin stays >= 0)."""
+    v0 = _v(p, 0, vx, vy, om)
+    v1 = _v(p, 1, vx, vy, om)
+    v2 = _v(p, 2, vx, vy, om)
+    v3 = _v(p, 3, vx, vy, om)
+    c0, s0 = _sign_or_zero(v0)
+    c1, s1 = _sign_or_zero(v1)
+    c2, s2 = _sign_or_zero(v2)
+    c3, s3 = _sign_or_zero(v3)
+    cand = c0 | (c1 << 1) | (c2 << 2) | (c3 << 3)
+    if cand == 0:  # every wheel rolls: branch-free stages, and the signs must hold
+        # (cand, not a literal 0: one compiled specialisation of _sub_mode)
+        nx = _sub_mode(p, x, y, ps, vx, vy, om, t, dt, knot_t, knot_m, k, cand, s0, s1, s2, s3)
+        ok = (
+            s0 * _v(p, 0, nx[3], nx[4], nx[5]) >= 0.0
+            and s1 * _v(p, 1, nx[3], nx[4], nx[5]) >= 0.0
+            and s2 * _v(p, 2, nx[3], nx[4], nx[5]) >= 0.0
+            and s3 * _v(p, 3, nx[3], nx[4], nx[5]) >= 0.0
+        )
+        return nx, ok
+    if p[SM0 + cand] < 0.5:  # redundant or inconsistent stuck set: the general path
+        return (x, y, ps, vx, vy, om), False
+    m0, m1, m2, m3 = _torques4(t, knot_t, knot_m, k)
+    bm0, bm1, bm2 = _drive(p, m0, m1, m2, m3)
+    a0, a1, a2 = _afree(p, vx, vy, om, bm0, bm1, bm2, cand, s0, s1, s2, s3)
+    if _margin_simple(p, cand, a0, a1, a2) < 0.0:  # a wheel breaks loose now
+        return (x, y, ps, vx, vy, om), False
+    nx = _sub_mode(p, x, y, ps, vx, vy, om, t, dt, knot_t, knot_m, k, cand, s0, s1, s2, s3)
+    if _event_inline(p, nx[3], nx[4], nx[5], t + dt, knot_t, knot_m, k, cand, cand, s0, s1, s2, s3):
+        return nx, False
+    # every wheel at rest at the end: the general path decides whether it is held there
+    rest = True
+    for i in range(4):
+        if (cand >> i) & 1 == 0 and abs(_v(p, i, nx[3], nx[4], nx[5])) > VZERO:
+            rest = False
+    return nx, not rest
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
@@ -565,29 +577,19 @@ def rk4_step_events(s, t, dt, knot_t, knot_m, k, p, out):
     located inside the step (module docstring); writes the new state to ``out``. Returns
     the number of events handled, and whether the vehicle is held at rest at the end of
     the step (all four wheels stuck; its twist is then exactly zero)."""
+    nx, ok = _step_one_mode(p, s[0], s[1], s[2], s[3], s[4], s[5], t, dt, knot_t, knot_m, k)
+    if ok:
+        out[0], out[1], out[2], out[3], out[4], out[5] = nx
+        return 0, False
+    return _step_events(s, t, dt, knot_t, knot_m, k, p, out)
+
+
+@nb.njit(cache=True, error_model="numpy", nogil=True)
+def _step_events(s, t, dt, knot_t, knot_m, k, p, out):
+    """:func:`rk4_step_events` for a step with an event or a redundant stuck set: solve
+    the mode, step, locate the event by bisection, repeat."""
     x, y, ps, vx, vy, om = s[0], s[1], s[2], s[3], s[4], s[5]
     t_end = t + dt
-    # fast path, the common case: every wheel rolls at the start and keeps its direction
-    # to the end of the step (no event)
-    v0 = _v(p, 0, vx, vy, om)
-    v1 = _v(p, 1, vx, vy, om)
-    v2 = _v(p, 2, vx, vy, om)
-    v3 = _v(p, 3, vx, vy, om)
-    if min(min(abs(v0), abs(v1)), min(abs(v2), abs(v3))) > VZERO:
-        s0 = 1.0 if v0 > 0.0 else -1.0
-        s1 = 1.0 if v1 > 0.0 else -1.0
-        s2 = 1.0 if v2 > 0.0 else -1.0
-        s3 = 1.0 if v3 > 0.0 else -1.0
-        nx = _sub_rolling(p, x, y, ps, vx, vy, om, t, dt, knot_t, knot_m, k, 0, s0, s1, s2, s3)
-        ok = (
-            s0 * _v(p, 0, nx[3], nx[4], nx[5]) >= 0.0
-            and s1 * _v(p, 1, nx[3], nx[4], nx[5]) >= 0.0
-            and s2 * _v(p, 2, nx[3], nx[4], nx[5]) >= 0.0
-            and s3 * _v(p, 3, nx[3], nx[4], nx[5]) >= 0.0
-        )
-        if ok:
-            out[0], out[1], out[2], out[3], out[4], out[5] = nx
-            return 0, False
     tc = t
     held = True
     n_ev = 0
@@ -598,12 +600,7 @@ def rk4_step_events(s, t, dt, knot_t, knot_m, k, p, out):
         if smask != 15 or p[IRANK] < 0.5:
             held = False
         rem = t_end - tc
-        if smask == 0:  # every wheel rolls (the common case): branch-free stages
-            nx = _sub_rolling(
-                p, x, y, ps, vx, vy, om, tc, rem, knot_t, knot_m, k, 0, s0, s1, s2, s3
-            )
-        else:
-            nx = _sub(p, x, y, ps, vx, vy, om, tc, rem, knot_t, knot_m, k, smask, s0, s1, s2, s3)
+        nx = _sub(p, x, y, ps, vx, vy, om, tc, rem, knot_t, knot_m, k, smask, s0, s1, s2, s3)
         if n_ev >= MAX_EVENTS or not _event(
             p, nx[3], nx[4], nx[5], t_end, knot_t, knot_m, k, smask, cand, s0, s1, s2, s3
         ):

@@ -172,6 +172,13 @@ KERNEL_PARAMS = Layout(
             (16, 4),
             "per set S: unit null vector of G restricted to S if that null space is a line",
         ),
+        (
+            "P_modes",
+            (16, 3, 3),
+            "per set S: I - B_res X_S JR_S, the body acceleration with S held per unit free one",
+        ),
+        ("H_modes", (16, 4, 3), "per set S: X_S JR_S, holding moments per unit free acceleration"),
+        ("simple_modes", (16,), "per set S: 1.0 if G restricted to S has full rank"),
     ],
 )
 

@@ -44,77 +44,134 @@ def slope_force(vehicle: Vehicle, slope_angle_rad: float) -> np.ndarray:
 _MASKS_BY_SIZE = {k: [m for m in range(1, 16) if bin(m).count("1") == k] for k in (1, 2, 3, 4)}
 
 
-def mode_tables(g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The stick-slip tables of the kernel for G = JR B_res (4 x 4).
+def mode_tables(g: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The stick-slip tables of the kernel for G = JR B_res (4 x 4, or a stack (N, 4, 4):
+    then every table gets the leading axis N).
 
     For every set S of stuck wheels (bit mask 0..15, bit i = wheel i + 1): X_S, the
     pseudo-inverse of G restricted to the rows and columns of S (zeros elsewhere), which
     gives the minimum-norm holding moments h_S = X_S r_S that keep the rolling speeds of S
     at zero; and n_S, the unit null vector of G_SS when its null space is a line (the
     redundant case, e.g. two wheels of one side at 0 deg, or all four wheels), else zeros.
-    Rank decisions at 1e-10 of the largest singular value (our choice).
+    The third table flags the sets whose G_SS has full rank (unique holding moments, and
+    G_SS h = r always solvable): the kernels' cheap path for a step with stuck wheels.
+    Rank decisions at 1e-10 of the largest singular value (our choice). One SVD call per
+    set size for the whole stack.
     """
-    xs = np.zeros((16, 4, 4))
-    ns = np.zeros((16, 4))
+    g = np.asarray(g, dtype=float)
+    single = g.ndim == 2
+    g = g[None] if single else g
+    n = g.shape[0]
+    xs = np.zeros((n, 16, 4, 4))
+    ns = np.zeros((n, 16, 4))
+    full = np.zeros((n, 16))
     for size, masks in _MASKS_BY_SIZE.items():
         idx = np.array([[i for i in range(4) if m >> i & 1] for m in masks])  # (k, size)
-        gs = g[idx[:, :, None], idx[:, None, :]]  # (k, size, size): one SVD call per size
+        gs = g[:, idx[:, :, None], idx[:, None, :]]  # (N, k, size, size)
         u, sv, vt = np.linalg.svd(gs)
-        keep = sv > 1e-10 * sv[:, :1]  # rank decision per matrix
+        keep = sv > 1e-10 * sv[..., :1]  # rank decision per matrix
         inv = np.where(keep, 1.0 / np.where(keep, sv, 1.0), 0.0)
-        pinv = np.einsum("kji,kj,klj->kil", vt, inv, u)  # V diag(1/s) U^T
+        pinv = np.einsum("nkji,nkj,nklj->nkil", vt, inv, u)  # V diag(1/s) U^T
         m = np.array(masks)
-        xs[m[:, None, None], idx[:, :, None], idx[:, None, :]] = pinv
-        line = np.sum(keep, axis=1) == size - 1  # a one-dimensional null space
-        ns[m[line][:, None], idx[line]] = vt[line, -1]
-    return xs, ns
+        xs[:, m[:, None, None], idx[:, :, None], idx[:, None, :]] = pinv
+        line = np.sum(keep, axis=2) == size - 1  # (N, k): a one-dimensional null space
+        null = np.where(line[..., None], vt[..., -1, :], 0.0)  # (N, k, size)
+        ns[:, m[:, None], idx] = null
+        full[:, m] = np.all(keep, axis=2)
+    return (xs[0], ns[0], full[0]) if single else (xs, ns, full)
 
 
-def form_tables(form: ModelForm, vehicle: Vehicle) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(G, X_modes, N_modes) of a model form for this vehicle (:func:`mode_tables`); they
-    do not depend on the surface, so a sweep over floors computes them once."""
-    g = (vehicle.radii_m[:, None] * form.Jw) @ form.B_res
-    xs, ns = mode_tables(g)
-    return g, xs, ns
+def form_tables(form: ModelForm, vehicle: Vehicle) -> tuple[np.ndarray, ...]:
+    """(G, X_modes, N_modes, P_modes, H_modes, simple_modes) of a model form for this
+    vehicle (:func:`mode_tables`; P_S = I - B_res X_S JR_S and H_S = X_S JR_S turn the
+    free body acceleration into the one with the set S held and into S's holding
+    moments). They do not depend on the surface, so a sweep over floors computes them
+    once."""
+    return tuple(t[0] for t in _tables(form.B_res[None], form.Jw[None], vehicle.radii_m[None]))
+
+
+def _tables(b_res: np.ndarray, jw: np.ndarray, radii: np.ndarray) -> tuple[np.ndarray, ...]:
+    """:func:`form_tables` for stacks: B_res (N, 3, 4), Jw (N, 4, 3), radii (N, 4)."""
+    jr = radii[:, :, None] * jw
+    g = jr @ b_res
+    xs, ns, full = mode_tables(g)
+    hs = xs @ jr[:, None]  # (N, 16, 4, 3)
+    ps = np.eye(3) - b_res[:, None] @ hs  # (N, 16, 3, 3)
+    return g, xs, ns, ps, hs, full
 
 
 def pack(
     form: ModelForm,
     vehicle: Vehicle,
     surface: Surface,
-    tables: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+    tables: tuple[np.ndarray, ...] | None = None,
 ) -> np.ndarray:
     """One kernel parameter row (:data:`.layout.KERNEL_PARAMS`) for this vehicle;
     ``tables`` from :func:`form_tables` (computed here if not given)."""
-    pos = vehicle.positions_m
-    d = vehicle.roller_angles_rad
-    pr = vehicle.loads_N * vehicle.radii_m
-    jr = vehicle.radii_m[:, None] * form.Jw
-    g, xs, ns = tables if tables is not None else form_tables(form, vehicle)
-    return KERNEL_PARAMS.pack(
-        {
-            "B": form.B,
-            "B_res": form.B_res,
-            "Jw": form.Jw,
-            "R": vehicle.radii_m,
-            "P": vehicle.loads_N,
-            "x": pos[:, 0],
-            "y": pos[:, 1],
-            "c_x": form.c_x,
-            "c_y": form.c_y,
-            "a_ext": form.a_ext,
-            "K": surface.rolling_K_s_per_m,
-            "F0": surface.rolling_F0,
-            "J1": vehicle.spin_inertias_kgm2,
-            "cos_delta": np.cos(d),
-            "s_sin_delta": vehicle.handedness * np.sin(d),
-            # derived constants folded for the hot loop
-            "JR": jr,
-            "PRK": pr * surface.rolling_K_s_per_m,
-            "PRF0": pr * surface.rolling_F0,
-            "JR_rank3": float(np.linalg.matrix_rank(jr, tol=1e-10 * np.abs(jr).max()) == 3),
-            "G": g,
-            "X_modes": xs,
-            "N_modes": ns,
-        }
-    )
+    tabs = None if tables is None else [np.asarray(t)[None] for t in tables]
+    return pack_many([form], [vehicle], [surface], tabs)[0]
+
+
+def pack_many(
+    forms: list[ModelForm],
+    vehicles: list[Vehicle],
+    surfaces: list[Surface],
+    tables: list[np.ndarray] | None = None,
+) -> np.ndarray:
+    """Kernel parameter rows (N, :data:`.layout.KERNEL_PARAMS` size) for N vehicles at once
+    (the per-vehicle work is gathering their arrays; the tables of :func:`form_tables`,
+    stacked, are computed here for all of them if not given)."""
+    n = len(forms)
+
+    def st(get) -> np.ndarray:
+        return np.stack([np.asarray(get(k), dtype=float) for k in range(n)])
+
+    b = st(lambda k: forms[k].B)
+    b_res = st(lambda k: forms[k].B_res)
+    jw = st(lambda k: forms[k].Jw)
+    radii = st(lambda k: vehicles[k].radii_m)
+    loads = st(lambda k: vehicles[k].loads_N)
+    pos = st(lambda k: vehicles[k].positions_m)
+    d = st(lambda k: vehicles[k].roller_angles_rad)
+    hand = st(lambda k: vehicles[k].handedness)
+    kk = np.array([s.rolling_K_s_per_m for s in surfaces], dtype=float)[:, None]
+    f0 = np.array([s.rolling_F0 for s in surfaces], dtype=float)[:, None]
+    g, xs, ns, ps, hs, full = tables if tables is not None else _tables(b_res, jw, radii)
+    pr = loads * radii
+    jr = radii[:, :, None] * jw
+    tol = 1e-10 * np.abs(jr).max(axis=(1, 2))
+    rank3 = np.linalg.matrix_rank(jr, tol=tol) == 3
+    values = {
+        "B": b,
+        "B_res": b_res,
+        "Jw": jw,
+        "R": radii,
+        "P": loads,
+        "x": pos[:, :, 0],
+        "y": pos[:, :, 1],
+        "c_x": st(lambda k: forms[k].c_x),
+        "c_y": st(lambda k: forms[k].c_y),
+        "a_ext": st(lambda k: forms[k].a_ext),
+        "K": kk[:, 0],
+        "F0": f0[:, 0],
+        "J1": st(lambda k: vehicles[k].spin_inertias_kgm2),
+        "cos_delta": np.cos(d),
+        "s_sin_delta": hand * np.sin(d),
+        # derived constants folded for the hot loop
+        "JR": jr,
+        "PRK": pr * kk,
+        "PRF0": pr * f0,
+        "JR_rank3": rank3.astype(float),
+        "G": g,
+        "X_modes": xs,
+        "N_modes": ns,
+        "P_modes": ps,
+        "H_modes": hs,
+        "simple_modes": full,
+    }
+    rows = np.empty((n, KERNEL_PARAMS.size))
+    for f in KERNEL_PARAMS.fields:
+        rows[:, f.offset : f.stop] = np.asarray(values.pop(f.name), dtype=float).reshape(n, -1)
+    if values:
+        raise ValueError(f"unknown kernel fields {sorted(values)}")
+    return rows

@@ -21,7 +21,7 @@ from ..vehicle import Vehicle
 from . import contact, integrate
 from . import kernel as K
 from .layout import KERNEL_PARAMS, PackedRow
-from .model import ModelForm, form_tables, pack, slope_force
+from .model import ModelForm, form_tables, pack, pack_many, slope_force
 from .registry import POSE_TWIST, Model, Prepared
 
 FormBuilder = Callable[..., ModelForm]
@@ -45,6 +45,15 @@ def _vehicle_model(
     veh, f_ext = loaded(vehicle, slope_angle_rad)
     form = builder(veh, f_ext, **dict(options))
     return form, form_tables(form, veh)
+
+
+@functools.lru_cache(maxsize=4096)
+def _vehicle_form(
+    builder: FormBuilder, vehicle: Vehicle, slope_angle_rad: float, options: tuple
+) -> tuple[ModelForm, Vehicle]:
+    """Model form of one vehicle and the vehicle with the loads used (no tables)."""
+    veh, f_ext = loaded(vehicle, slope_angle_rad)
+    return builder(veh, f_ext, **dict(options)), veh
 
 
 def no_slip_model(
@@ -71,6 +80,22 @@ def no_slip_model(
         row = PackedRow(KERNEL_PARAMS, pack(form, veh, surface, tables))
         return Prepared(name, row, veh, surface, dt_s, form)
 
+    def prepare_batch(
+        vehicles: list[Vehicle],
+        surfaces: list[Surface],
+        dt_s: float,
+        slope_angle_rad: float = 0.0,
+        **model_options,
+    ) -> tuple[np.ndarray, list[Vehicle]]:
+        """Parameter rows (N, layout size) and loaded vehicles of N vehicles at once: the
+        model form per vehicle (cached per distinct vehicle), the stick-slip tables and
+        the packing for the whole stack (:func:`.model.pack_many`)."""
+        slope = float(slope_angle_rad)
+        opts = tuple(sorted(model_options.items()))
+        made = [_vehicle_form(builder, v, slope, opts) for v in vehicles]
+        vehs = [m[1] for m in made]
+        return pack_many([m[0] for m in made], vehs, list(surfaces)), vehs
+
     return Model(
         name=name,
         description=description,
@@ -86,4 +111,5 @@ def no_slip_model(
         options=dict(options or {}),
         step=K.rk4_step,
         form=builder,
+        prepare_batch=prepare_batch,
     )

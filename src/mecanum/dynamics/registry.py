@@ -86,6 +86,10 @@ class Model:
     #: ``initial_state(vehicle, state6)`` -> the model's full initial state from a pose
     #: and twist (e.g. wheels rolling without slip); None when the state is pose + twist.
     initial_state: Callable[..., Any] | None = None
+    #: ``prepare_batch(vehicles, surfaces, dt_s, slope_angle_rad, **options)`` ->
+    #: (parameter rows (N, layout size), vehicles with the loads used): :attr:`prepare`
+    #: for many vehicles at once, vectorised; None: ``prepare`` per vehicle.
+    prepare_batch: Callable[..., Any] | None = None
 
     @property
     def state_dim(self) -> int:

@@ -69,6 +69,7 @@ import math
 import numba as nb
 import numpy as np
 
+from .integrate import announce_compile, call_batch_kernel
 from .kernel import _torques4_side, rotate_small
 from .slip_params import (
     PB,
@@ -731,27 +732,14 @@ def run_slip_batch(
     breakaway resistance in the step that ended at record r + 1. Serial below 32 vehicles
     (thread start-up costs more than it saves), threads over vehicles above.
     """
-    state0 = np.ascontiguousarray(state0, dtype=np.float64)
+    state0 = np.asarray(state0)
     if state0.ndim != 2 or state0.shape[1] != SLIP_STATE_DIM:
         raise ValueError(f"state0 must have shape (N, {SLIP_STATE_DIM}), got {state0.shape}")
-    n = state0.shape[0]
-    n_rec = n_steps // record_every + 1
-    out = np.empty((n_rec, n, SLIP_STATE_DIM))
-    stuck = np.zeros((max(n_rec - 1, 0), n, 4), dtype=np.bool_)
-    fn = slip_batch_parallel if n >= 32 else slip_batch_serial
-    fn(
-        state0,
-        float(t0),
-        float(dt),
-        int(n_steps),
-        int(record_every),
-        np.ascontiguousarray(knot_t, dtype=np.float64),
-        np.ascontiguousarray(knot_m, dtype=np.float64),
-        np.ascontiguousarray(params, dtype=np.float64),
-        out,
-        stuck,
+    fn = slip_batch_parallel if state0.shape[0] >= 32 else slip_batch_serial
+    announce_compile("slip", fn)
+    return call_batch_kernel(
+        fn, state0, t0, dt, n_steps, record_every, knot_t, knot_m, params, (4,)
     )
-    return out, stuck
 
 
 __all__ = [
