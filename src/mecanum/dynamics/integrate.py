@@ -33,7 +33,7 @@ MAX_EVENT_HOPS = 10_000
 
 #: Compile time of a cold cache, per kernel family, on a 2-core machine (our measurement,
 #: for the progress line only) [s].
-COMPILE_ESTIMATE_S = {"serial": 10, "blocked": 30, "slip": 15}
+COMPILE_ESTIMATE_S = {"serial": 10, "threaded": 15, "blocked": 20, "slip": 15}
 
 _announced: set[str] = set()
 
@@ -125,7 +125,7 @@ def run_batch(
     if n >= BLOCKED_MIN_BATCH:
         fn, family = rk4_batch_blocked, "blocked"
     elif n >= THREADED_MIN_BATCH:
-        fn, family = K.rk4_batch_parallel, "blocked"
+        fn, family = K.rk4_batch_parallel, "threaded"
     else:
         fn, family = K.rk4_batch_serial, "serial"
     announce_compile(family, fn, K.outputs_modes, K.is_stuck)

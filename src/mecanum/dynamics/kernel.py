@@ -543,7 +543,7 @@ def _step_one_mode(p, x, y, ps, vx, vy, om, t, dt, knot_t, knot_m, k):
     c2, s2 = _sign_or_zero(v2)
     c3, s3 = _sign_or_zero(v3)
     cand = c0 | (c1 << 1) | (c2 << 2) | (c3 << 3)
-    if cand == 0:  # every wheel rolls: branch-free stages, and the signs must hold
+    if cand == 0:  # every wheel rolls: the signs must hold to the end
         # (cand, not a literal 0: one compiled specialisation of _sub_mode)
         nx = _sub_mode(p, x, y, ps, vx, vy, om, t, dt, knot_t, knot_m, k, cand, s0, s1, s2, s3)
         ok = (
@@ -786,8 +786,19 @@ def outputs_modes(states, torques, p, rates, mres, accel, stuck):
         vy = states[n, 4]
         om = states[n, 5]
         bm0, bm1, bm2 = _drive(p, torques[n, 0], torques[n, 1], torques[n, 2], torques[n, 3])
-        smask, _, s0, s1, s2, s3 = _mode(p, vx, vy, om, bm0, bm1, bm2)
+        # the mode: as the integrator's fast path when the wheels at rest form a full-rank
+        # set that holds (or none is at rest), else the full solve
+        c0, s0 = _sign_or_zero(_v(p, 0, vx, vy, om))
+        c1, s1 = _sign_or_zero(_v(p, 1, vx, vy, om))
+        c2, s2 = _sign_or_zero(_v(p, 2, vx, vy, om))
+        c3, s3 = _sign_or_zero(_v(p, 3, vx, vy, om))
+        smask = c0 | (c1 << 1) | (c2 << 2) | (c3 << 3)
         a0, a1, a2 = _afree(p, vx, vy, om, bm0, bm1, bm2, smask, s0, s1, s2, s3)
+        if smask != 0 and (
+            p[SM0 + smask] < 0.5 or _margin_simple(p, smask, a0, a1, a2) < 0.0
+        ):  # fmt: skip
+            smask, _, s0, s1, s2, s3 = _mode(p, vx, vy, om, bm0, bm1, bm2)
+            a0, a1, a2 = _afree(p, vx, vy, om, bm0, bm1, bm2, smask, s0, s1, s2, s3)
         h0, h1, h2, h3 = _hold(p, smask, a0, a1, a2)
         # the motion follows from the minimum-norm moments (as in the integrator); the
         # reported holding moments are the ones within the bounds (same motion)
