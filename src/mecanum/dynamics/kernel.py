@@ -517,6 +517,11 @@ def _event(p, vx, vy, om, t_end, knot_t, knot_m, k, smask, cand, s0, s1, s2, s3)
     return _bounded(p, smask, h0, h1, h2, h3)[4] < 0.0
 
 
+#: :func:`_sub_mode` inlined into the hot path (the general path calls the plain one).
+_sub_mode_inline = nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)(
+    _sub_mode.py_func
+)
+
 #: :func:`_event` inlined into the hot path (the general path calls the plain one).
 _event_inline = nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)(
     _event.py_func
@@ -543,9 +548,17 @@ def _step_one_mode(p, x, y, ps, vx, vy, om, t, dt, knot_t, knot_m, k):
     c2, s2 = _sign_or_zero(v2)
     c3, s3 = _sign_or_zero(v3)
     cand = c0 | (c1 << 1) | (c2 << 2) | (c3 << 3)
+    if cand != 0:  # wheels at rest: they must form a full-rank set that holds now
+        if p[SM0 + cand] < 0.5:  # redundant or inconsistent stuck set: the general path
+            return (x, y, ps, vx, vy, om), False
+        m0, m1, m2, m3 = _torques4(t, knot_t, knot_m, k)
+        bm0, bm1, bm2 = _drive(p, m0, m1, m2, m3)
+        a0, a1, a2 = _afree(p, vx, vy, om, bm0, bm1, bm2, cand, s0, s1, s2, s3)
+        if _margin_simple(p, cand, a0, a1, a2) < 0.0:  # a wheel breaks loose now
+            return (x, y, ps, vx, vy, om), False
+    # one call site of the inlined stage function (compile time: its IR once)
+    nx = _sub_mode_inline(p, x, y, ps, vx, vy, om, t, dt, knot_t, knot_m, k, cand, s0, s1, s2, s3)
     if cand == 0:  # every wheel rolls: the signs must hold to the end
-        # (cand, not a literal 0: one compiled specialisation of _sub_mode)
-        nx = _sub_mode(p, x, y, ps, vx, vy, om, t, dt, knot_t, knot_m, k, cand, s0, s1, s2, s3)
         ok = (
             s0 * _v(p, 0, nx[3], nx[4], nx[5]) >= 0.0
             and s1 * _v(p, 1, nx[3], nx[4], nx[5]) >= 0.0
@@ -553,14 +566,6 @@ def _step_one_mode(p, x, y, ps, vx, vy, om, t, dt, knot_t, knot_m, k):
             and s3 * _v(p, 3, nx[3], nx[4], nx[5]) >= 0.0
         )
         return nx, ok
-    if p[SM0 + cand] < 0.5:  # redundant or inconsistent stuck set: the general path
-        return (x, y, ps, vx, vy, om), False
-    m0, m1, m2, m3 = _torques4(t, knot_t, knot_m, k)
-    bm0, bm1, bm2 = _drive(p, m0, m1, m2, m3)
-    a0, a1, a2 = _afree(p, vx, vy, om, bm0, bm1, bm2, cand, s0, s1, s2, s3)
-    if _margin_simple(p, cand, a0, a1, a2) < 0.0:  # a wheel breaks loose now
-        return (x, y, ps, vx, vy, om), False
-    nx = _sub_mode(p, x, y, ps, vx, vy, om, t, dt, knot_t, knot_m, k, cand, s0, s1, s2, s3)
     if _event_inline(p, nx[3], nx[4], nx[5], t + dt, knot_t, knot_m, k, cand, cand, s0, s1, s2, s3):
         return nx, False
     # every wheel at rest at the end: the general path decides whether it is held there
