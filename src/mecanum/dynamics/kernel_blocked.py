@@ -167,14 +167,16 @@ def _acc_held(P, i, vx, vy, om, g0, g1, g2, SK):
         v = P[K.JR0 + 3 * w, i] * vx + P[K.JR0 + 3 * w + 1, i] * vy + P[K.JR0 + 3 * w + 2, i] * om
         fwd = v > 0.0
         sgn = 1.0 if fwd else -1.0
-        # selects, not arithmetic masks: fastmath may reassociate x + 0 * 1e300
+        # selects, not arithmetic masks (fastmath may reassociate x + 0 * 1e300), with
+        # every load outside them (a load under a condition stops the vectoriser)
         held = SK[w, i] > 0.5
-        q = 0.0 if held else rolling_moment_fast(P[K.PRK0 + w, i], P[K.PRF0 + w, i], v, sgn)
+        q_roll = rolling_moment_fast(P[K.PRK0 + w, i], P[K.PRF0 + w, i], v, sgn)
+        q = 0.0 if held else q_roll
         a0 -= P[K.BR0 + w, i] * q
         a1 -= P[K.BR0 + 4 + w, i] * q
         a2 -= P[K.BR0 + 8 + w, i] * q
         vmin = vmin if held else min(vmin, abs(v))
-        code += bit if (fwd and not held) else 0.0
+        code += bit if (fwd & (not held)) else 0.0
         rest += bit if abs(v) <= K.VZERO else 0.0
         bit *= 2.0
     return a0, a1, a2, vmin, code, rest
@@ -197,7 +199,8 @@ def _margin(P, HM, SK, i, a0, a1, a2):
     mg = 1e300
     for w in range(4):
         h = HM[3 * w, i] * a0 + HM[3 * w + 1, i] * a1 + HM[3 * w + 2, i] * a2
-        mg = min(mg, P[K.PRF0 + w, i] - abs(h)) if SK[w, i] > 0.5 else mg
+        m_w = P[K.PRF0 + w, i] - abs(h)  # loaded unconditionally (vectoriser)
+        mg = min(mg, m_w) if SK[w, i] > 0.5 else mg
     return mg
 
 
