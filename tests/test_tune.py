@@ -82,6 +82,36 @@ def test_disturbance_gives_the_pd_steady_error_and_the_pid_removes_it():
     )
 
 
+def test_fuzzy_pd_plus_i_removes_the_steady_error_of_a_constant_push():
+    """Fuzzy PD + I (k_i > 0): at an equilibrium of the integrator its input e is zero, so
+    a constant sideways push leaves no steady cross-track error, while k_i = 0 (the paper's
+    PD-type law) settles where d_FL(e, 0) = d. The integral then carries the whole push:
+    k_i I = d, below the anti-windup clamp. Both engines agree."""
+    path = T.line(40.0)
+    d = 0.01
+    dist = TorqueDisturbance((-d, d, d, -d), 2.0)
+    pd = TrackingController(disturbance=dist)
+    kp, _ = linear_gains(pd.fuzzy_system())
+    e_pd = track(VEH, CONCRETE, path, pd, 8.0).cross_track[-1]
+    assert e_pd > d / kp  # nonzero: the PD-type balance of the test above
+    pdi = replace(pd, integral_gain_Nm_per_m_s=50.0)
+    res = track(VEH, CONCRETE, path, pdi, 8.0)
+    assert np.max(np.abs(res.cross_track[res.trajectory.t < 2.0])) < 1e-12  # no push, no error
+    assert abs(res.cross_track[-1]) < 1e-6 * e_pd
+    # the engines: same arithmetic, and the integral state reaches d / k_i
+    from mecanum.tracking.drive import TrackingDrive
+
+    drive = TrackingDrive(pdi, path)
+    sim = mecanum.simulate(VEH, CONCRETE, drive, 8.0, 1e-3, control_period_s=0.01)
+    np.testing.assert_allclose(sim.pose, res.trajectory.pose, rtol=0, atol=1e-10)
+    assert pdi.integral_gain_Nm_per_m_s * drive.cstate[1] == pytest.approx(d, rel=1e-6)
+    # a clamp below the push: the integral saturates and the PD part carries the rest
+    half = replace(pdi, integral_limit_Nm=0.5 * d)
+    e_half = track(VEH, CONCRETE, path, half, 8.0).cross_track[-1]
+    u = half.fuzzy_system().evaluate(error=e_half, d_error=0.0)
+    assert u["d_FL"] == pytest.approx(0.5 * d, rel=0.01)
+
+
 def test_plants_are_reproducible_and_drivable():
     ctrl = TrackingController()
     a = perturbed_plants(VEH, CONCRETE, ctrl, 5, seed=3)
@@ -121,6 +151,9 @@ def test_tuned_controller_file_is_read_by_track(tiny, tmp_path, capsys):
     tuned = sc.with_controller_file(out / "controller.toml").build_controller()
     assert tuned.output_scale == pytest.approx(r.controller.output_scale)
     assert tuned.design.error_universe_m == pytest.approx(r.controller.design.error_universe_m)
+    ki = r.controller.integral_gain_Nm_per_m_s
+    assert ki > 0 and tuned.integral_gain_Nm_per_m_s == ki  # fuzzy PD + I is tuned too
+    assert tuned.integral_limit_Nm == r.controller.integral_limit_Nm
     res = run_tracking(sc.with_controller_file(out / "controller.toml"))
     nominal = next(iter(r.scores["sinusoid"].values()))  # sampled every 10 ms in tuning
     assert res.metrics["rms_cross_track_after_settle_m"] == pytest.approx(nominal, rel=0.05)

@@ -239,22 +239,27 @@ def regenerate_shipped(
     budget: int = SHIPPED_BUDGET,
     seed: int = SHIPPED_SEED,
     n_plants: int = SHIPPED_PLANTS,
+    kinds: tuple[str, ...] = ("fuzzy", "pid"),
 ) -> dict[str, Path]:
-    """Tune both controllers on the Fig. 13 scenario and write the shipped TOML files (into
-    the package data, or ``out_dir``); this is how the shipped files were made."""
+    """Tune the controllers ``kinds`` (default both) on the Fig. 13 scenario and write the
+    shipped TOML files (into the package data, or ``out_dir``); this is how the shipped files
+    were made."""
     from ..io import atomic_write_text
 
     sc = fig13_scenario()
     where = Path(out_dir) if out_dir is not None else _data("")
     paths = {}
-    for kind, name in SHIPPED.items():
+    for kind in kinds:
+        name = SHIPPED[kind]
         res = rt.tune(sc, kind, budget=budget, seed=seed, n_plants=n_plants)
         paths[kind] = atomic_write_text(where / name, res.to_toml())
         print(f"{kind}: score {res.start_score:.4g} -> {res.score:.4g} in {res.wall_time_s:.0f} s")
     return paths
 
 
-if __name__ == "__main__":  # python -m mecanum.studies.tuning_study [OUT_DIR]
+if __name__ == "__main__":  # python -m mecanum.studies.tuning_study [OUT_DIR] [KIND ...]
     import sys
 
-    regenerate_shipped(sys.argv[1] if len(sys.argv) > 1 else None)
+    out = sys.argv[1] if len(sys.argv) > 1 and sys.argv[1] not in SHIPPED else None
+    kinds = tuple(a for a in sys.argv[1:] if a in SHIPPED) or tuple(SHIPPED)
+    regenerate_shipped(out, kinds=kinds)

@@ -17,6 +17,8 @@ from .spec import (
     CP_DIST,
     CP_DIST_T0,
     CP_DIST_T1,
+    CP_FILIM,
+    CP_FKI,
     CP_GDE,
     CP_GE,
     CP_GU,
@@ -47,8 +49,13 @@ def control_step(
 ):
     """One control update at time ``t`` [s] from state ``s`` (X, Y, psi, vx, vy, omega):
     wheel torques ``m`` [N m] (in place), the disturbance torques of ``cp`` added after the
-    limits while it is active. ``cstate`` = (projection index, PID integral) is updated.
-    kind 0 = fuzzy (``fa`` a FuzzyArrays), 1 = PID. Returns (e [m], de/dt [m/s])."""
+    limits while it is active. ``cstate`` = (projection index, integral of e [m s]) is
+    updated. kind 0 = fuzzy (``fa`` a FuzzyArrays), 1 = PID. Returns (e [m], de/dt [m/s]).
+
+    Fuzzy PD + I (``cp[CP_FKI]`` = k_i > 0): the wheel corrections are the fuzzy outputs
+    minus p_i k_i I (p the pattern, I the integral up to the start of this period, as the
+    PID's), then I += e T unless a wheel torque was clipped at a limit and the step would
+    push it further (conditional integration), and |k_i I| <= ``cp[CP_FILIM]``."""
     idx = np.int64(cstate[0])
     idx = tr.project(table, closed, s[0], s[1], idx, window, proj)
     cstate[0] = idx
@@ -69,6 +76,10 @@ def control_step(
         evaluate_compiled(fa, xin, fout, counts, fws)
         for i in range(4):
             m[i] = cp[CP_GU] * fout[i]
+        if cp[CP_FKI] != 0.0:  # k_i = 0: the paper's law, bit for bit
+            u_i = cp[CP_FKI] * cstate[1]
+            for i in range(4):
+                m[i] -= cp[CP_PAT + i] * u_i
     else:
         u, integ = pid_law(
             e,
@@ -92,13 +103,25 @@ def control_step(
     else:
         u_psi = 0.0
     sgn = (-1.0, 1.0, -1.0, 1.0)
+    hold = False  # conditional integration: a clipped wheel the integral would push further
     for i in range(4):
         v = cp[CP_BASE + i] + m[i] + sgn[i] * u_psi
+        push = -cp[CP_PAT + i] * e  # sign of the integral's next change on this wheel
         if v < cp[CP_TMIN]:
             v = cp[CP_TMIN]
+            hold = hold or push < 0.0
         elif v > cp[CP_TMAX]:
             v = cp[CP_TMAX]
+            hold = hold or push > 0.0
         m[i] = v
+    if kind == 0 and cp[CP_FKI] != 0.0:
+        integ = cstate[1] if hold else cstate[1] + e * cp[CP_PERIOD]
+        lim = cp[CP_FILIM] / cp[CP_FKI]
+        if integ > lim:
+            integ = lim
+        elif integ < -lim:
+            integ = -lim
+        cstate[1] = integ
     if cp[CP_DIST_T0] <= t < cp[CP_DIST_T1]:
         for i in range(4):
             m[i] += cp[CP_DIST + i]

@@ -7,8 +7,11 @@ What is tuned (the scenario's controller is the start, x = 0):
   log(error universe / start), log(d_error universe / start), log(output_scale / start), the
   peak of the inner error terms LPI/LTI as a share a of the universe (start 0.5), and the
   peaks of the output terms NS/PS and NM/PM as shares b1 < b2 of the output universe (start
-  1/3, 2/3); bounds in :data:`FUZZY_BOUNDS` (universes 1/20..20 x and 1/20..7 x, output
-  scale 1/4.5..12 x the start, a in 0.005..0.95). Terms stay triangles forming a partition
+  1/3, 2/3), and log(k_i / start) of the integral action (fuzzy PD + I, see
+  :class:`mecanum.tracking.TrackingController`; when the start has none, k_i starts at the
+  PID's derived integral gain); bounds in :data:`FUZZY_BOUNDS` (universes 1/20..20 x and
+  1/20..7 x, output scale 1/4.5..12 x the start, a in 0.005..0.95, k_i 1/400..20 x the
+  start: its lower end is practically the PD-type law). Terms stay triangles forming a partition
   of unity and symmetric about zero, so the surfaces stay odd and monotone (the paper's
   principle, section 4).
 
@@ -91,9 +94,13 @@ FUZZY_NAMES = (
     "error_inner_peak",
     "output_outer_peak",
     "output_inner_ratio",
+    "log_integral_gain",
 )
-FUZZY_BOUNDS = ((-3.0, -3.0, -1.5, 0.005, 0.1, 0.05), (3.0, 2.0, 2.5, 0.95, 0.95, 0.99))
-FUZZY_START = (0.0, 0.0, 0.0, 0.5, 2.0 / 3.0, 0.5)
+FUZZY_BOUNDS = (
+    (-3.0, -3.0, -1.5, 0.005, 0.1, 0.05, -6.0),
+    (3.0, 2.0, 2.5, 0.95, 0.95, 0.99, 3.0),
+)
+FUZZY_START = (0.0, 0.0, 0.0, 0.5, 2.0 / 3.0, 0.5, 0.0)
 
 
 def peak_terms(names: Sequence[str], peaks: Sequence[float]) -> dict[str, tuple]:
@@ -125,8 +132,13 @@ def fuzzy_from_params(start: TrackingController, x: Sequence[float]) -> Tracking
         d_error_terms=peak_terms(D_ERROR_TERMS, np.array([-1, 0, 1]) * de_hi),
         output_terms=peak_terms(OUTPUT_TERMS, np.array([-1, -b2, -b1, 0, b1, b2, 1]) * u_hi),
     )
+    ki = start.integral_gain_Nm_per_m_s * (math.exp(x[6]) if len(x) > 6 else 1.0)
     ctrl = replace(
-        start, kind="fuzzy", design=design, output_scale=start.output_scale * math.exp(x[2])
+        start,
+        kind="fuzzy",
+        design=design,
+        output_scale=start.output_scale * math.exp(x[2]),
+        integral_gain_Nm_per_m_s=ki,
     )
     return replace(ctrl, system=design.system())
 
@@ -390,6 +402,8 @@ def controller_toml(controller: TrackingController, tuning: dict[str, Any] | Non
         "error_scale": c.error_scale,
         "d_error_scale": c.d_error_scale,
         "output_scale": c.output_scale,
+        "integral_gain_Nm_per_m_s": c.integral_gain_Nm_per_m_s,
+        "integral_limit_Nm": c.integral_limit_Nm,
         "error_universe_m": list(d.error_universe_m),
         "d_error_universe_m_s": list(d.d_error_universe_m_s),
         "output_universe_Nm": list(d.output_universe_Nm),
@@ -483,6 +497,8 @@ def tune(
     if controller == "fuzzy":
         names, bounds, x0 = FUZZY_NAMES, FUZZY_BOUNDS, FUZZY_START
         build = fuzzy_from_params
+        if start.integral_gain_Nm_per_m_s <= 0:  # the PID's integral scale as the start
+            start = replace(start, integral_gain_Nm_per_m_s=sc.derived_controller().pid.ki)
     else:
         names, bounds, x0 = PID_NAMES, PID_BOUNDS, (0.0, 0.0, 0.0)
         build = pid_from_params

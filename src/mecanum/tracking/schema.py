@@ -148,7 +148,10 @@ class ControllerTable(_Table):
     among base_torque_Nm, torque_limits_Nm, the three universes, the heading gains and the
     PID gains are derived from the vehicle, the floor and the path
     (:func:`mecanum.control.derived.derive_controller`; for the paper's vehicle on concrete
-    they are the paper's 0.1 N m base torque and our earlier numbers)."""
+    they are the paper's 0.1 N m base torque and our earlier numbers).
+    ``integral_gain_Nm_per_m_s`` > 0 adds integral action to the fuzzy controller (fuzzy
+    PD + I, our addition; default 0, the paper's law), clamped at ``integral_limit_Nm``
+    (default: the PID's integral limit)."""
 
     kind: str = "fuzzy"
     control_period_s: Annotated[float, Field(gt=0, le=1.0, allow_inf_nan=False)] = 0.01
@@ -163,6 +166,8 @@ class ControllerTable(_Table):
     error_scale: Fin = 1.0
     d_error_scale: Fin = 1.0
     output_scale: Fin = 1.0
+    integral_gain_Nm_per_m_s: Annotated[float, Field(ge=0, allow_inf_nan=False)] = 0.0
+    integral_limit_Nm: Annotated[float, Field(ge=0, allow_inf_nan=False)] | None = None
     error_universe_m: Pair | None = None
     d_error_universe_m_s: Pair | None = None
     output_universe_Nm: Pair | None = None
@@ -319,6 +324,10 @@ class TrackingScenario(Scenario):
             error_scale=c.error_scale,
             d_error_scale=c.d_error_scale,
             output_scale=c.output_scale,
+            integral_gain_Nm_per_m_s=c.integral_gain_Nm_per_m_s,
+            integral_limit_Nm=(
+                pid_kw["i_limit"] if c.integral_limit_Nm is None else c.integral_limit_Nm
+            ),
             disturbance=self.disturbance.build() if self.disturbance is not None else None,
         )
         design.system()  # validate terms and rules now

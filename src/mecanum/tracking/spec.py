@@ -81,7 +81,9 @@ CP_GU = 22  # fuzzy output scale [-]
 CP_DIST = 23  # 4 disturbance torques added to the wheels [N m]
 CP_DIST_T0 = 27  # disturbance active from [s]
 CP_DIST_T1 = 28  # ... until [s]
-N_CP = 29
+CP_FKI = 29  # fuzzy PD + I: integral gain [N m / (m s)] (0 = the paper's PD-type law)
+CP_FILIM = 30  # fuzzy PD + I: limit of the integral term [N m]
+N_CP = 31
 
 
 @dataclass(frozen=True)
@@ -128,6 +130,14 @@ class TrackingController:
             (the classical fuzzy-PD scaling gains): it sees (error_scale e, d_error_scale de)
             and its outputs are multiplied by output_scale [-]; 1 by default (the universes
             already carry the units).
+        integral_gain_Nm_per_m_s: integral gain k_i of the fuzzy controller [N m / (m s)]
+            (the "fuzzy PD + I" structure, Mann, Hu & Gosine 1999, IEEE Trans. SMC-B 29(3)):
+            the law becomes u = fuzzy(e, de/dt) + k_i integral(e dt) on the fuzzy pattern
+            (our addition; 0, the default, is the paper's PD-type controller, unchanged).
+        integral_limit_Nm: anti-windup clamp |k_i integral| <= this [N m] (default: the
+            PID's, a third of the output universe); besides, the integral is held while a
+            wheel torque sits at a torque limit and the error would drive it further
+            (conditional integration).
         system: a fuzzy system that replaces the one ``design`` builds (e.g. read from a
             MATLAB ``.fis`` file by :func:`mecanum.control.load_controller_file`): inputs
             (e [m], de/dt [m/s]), outputs the four wheel-torque increments [N m].
@@ -149,6 +159,8 @@ class TrackingController:
     error_scale: float = 1.0
     d_error_scale: float = 1.0
     output_scale: float = 1.0
+    integral_gain_Nm_per_m_s: float = 0.0
+    integral_limit_Nm: float = 0.05
     system: FuzzySystem | None = None
     disturbance: TorqueDisturbance | None = None
 
@@ -166,6 +178,10 @@ class TrackingController:
             raise UserInputError(
                 "controller.control_period_s", self.control_period_s, "a number > 0"
             )
+        for name in ("integral_gain_Nm_per_m_s", "integral_limit_Nm"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise UserInputError(f"controller.{name}", v, "a finite number >= 0")
 
     def fuzzy_system(self) -> FuzzySystem:
         """The fuzzy system the loop evaluates: ``system`` if given, else the design's."""
@@ -199,6 +215,8 @@ class TrackingController:
         cp[CP_GE] = self.error_scale
         cp[CP_GDE] = self.d_error_scale
         cp[CP_GU] = self.output_scale
+        cp[CP_FKI] = self.integral_gain_Nm_per_m_s
+        cp[CP_FILIM] = self.integral_limit_Nm
         d = self.disturbance
         if d is not None:
             cp[CP_DIST : CP_DIST + 4] = d.wheel_torques_Nm
