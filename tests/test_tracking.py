@@ -87,10 +87,12 @@ def test_waypoints_csv_and_errors(tmp_path):
 
 
 # ---- closed loop ----------------------------------------------------------------------
-@pytest.mark.parametrize("kind", ["fuzzy", "pid"])
+@pytest.mark.parametrize("kind", ["fuzzy", "pid", "fuzzy PD+I"])
 def test_compiled_loop_equals_the_simulate_callable_path(kind):
     path = T.sinusoid(0.5, 5.0, 20.0)
-    ctrl = TrackingController(kind=kind)
+    ctrl = TrackingController(kind=kind.split()[0])
+    if kind == "fuzzy PD+I":
+        ctrl = replace(ctrl, integral_gain_Nm_per_m_s=50.0)
     init = (0.0, 0.05, 0.1, 0.2, 0.0, 0.0)  # off the path, moving
     a = track(VEH, CONCRETE, path, ctrl, 3.0, 1e-3, initial=init, engine="compiled")
     b = track(VEH, CONCRETE, path, ctrl, 3.0, 1e-3, initial=init, engine="simulate")
@@ -273,6 +275,17 @@ def test_rules_and_scales_from_the_scenario_take_effect(tmp_path):
         # no correction: the torques stay at the base (the heading term has nothing to do)
         np.testing.assert_allclose(res.trajectory.torques, 0.1, atol=1e-12)
         np.testing.assert_allclose(res.cross_track, 0.1, atol=1e-9)
+    # fuzzy PD + I with the fuzzy part off: the first update sees I = 0 (base torques), the
+    # second I = e T = 0.1 m x 0.01 s, so FL, RR get + k_i e T and FR, RL - k_i e T
+    ki = 20.0
+    text = f"output_scale = 0.0\nintegral_gain_Nm_per_m_s = {ki}\n"
+    res = run_tracking(load_tracking_scenario(_line_scenario(tmp_path, text)), "fuzzy")
+    t, m = res.trajectory.t, res.trajectory.torques
+    np.testing.assert_allclose(m[(t > 0) & (t < 0.0105)], 0.1, atol=1e-12)
+    push = ki * 0.1 * 0.01 * np.array([1.0, -1.0, -1.0, 1.0])
+    second = m[(t > 0.0105) & (t < 0.0205)]
+    assert second.shape == (10, 4)
+    np.testing.assert_allclose(second, np.broadcast_to(0.1 + push, (10, 4)), atol=1e-12)
 
 
 def test_initial_state_absolute_or_relative(tmp_path):
