@@ -3,17 +3,18 @@
 Three controllers on the Fig. 13 scenario (the paper's vehicle on concrete, sinusoid
 A = 0.5 m, lambda = 5 m): the paper's fuzzy controller (our reconstruction, settings derived
 from the vehicle), the fuzzy controller tuned by :func:`mecanum.tracking.tune` (same 15
-rules, tuned breakpoints, universes and output scale) and the PID tuned the same way; in
-three cases: the sinusoid (RMS cross-track error after the first wavelength), an offset start
-(0.3 m left of the path; RMS over the run) and a sideways torque disturbance (RMS after it
-starts), as in the tuning objective (:mod:`mecanum.tracking.robust_tuning`).
+rules, tuned breakpoints, universes and output scale, plus a tuned integral term: fuzzy
+PD + I) and the PID tuned the same way; in three cases: the sinusoid (RMS cross-track error
+after the first wavelength), an offset start (0.3 m left of the path; RMS over the run) and
+a sideways torque disturbance (RMS after it starts), as in the tuning objective
+(:mod:`mecanum.tracking.robust_tuning`).
 
 The tuned controllers of the report are shipped in the package data
 (``mecanum/data/tuned_fuzzy_fig13.toml``, ``tuned_pid_fig13.toml``) so that ``mecanum
 reproduce`` does not spend minutes tuning; they were made by this module's
-:func:`regenerate_shipped` (``python -m mecanum.studies.tuning_study``: CMA-ES, 500
-evaluations, seed 0, 4 plants), and :func:`tuning_comparison` can tune afresh instead
-(``budget=...``).
+:func:`regenerate_shipped` (``python -m mecanum.studies.tuning_study [OUT_DIR] [KIND
+...]``: CMA-ES, 500 evaluations, seed 0, 4 plants; kinds fuzzy and pid by default), and
+:func:`tuning_comparison` can tune afresh instead (``budget=...``).
 """
 
 from __future__ import annotations
@@ -218,7 +219,8 @@ def section(report: Any, folder: Path, quick: bool = False) -> TuningComparison:
     sec = report.section("Tuned controllers (our addition, not in the paper)", "tuning")
     sec.text(
         "The paper's fuzzy controller against the same controller with its membership "
-        "breakpoints, universes and output scale tuned by CMA-ES (mecanum tune), and a PID "
+        "breakpoints, universes and output scale tuned by CMA-ES (mecanum tune), with an added, "
+        "tuned integral term (fuzzy PD + I), and a PID "
         "tuned the same way; the objective is robust: the sinusoid, an offset start and a "
         "sideways torque disturbance, on the nominal and on perturbed vehicles and floors, "
         "with a penalty on chattering torques. Source of the tuned controllers: "
