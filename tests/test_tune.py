@@ -112,6 +112,29 @@ def test_fuzzy_pd_plus_i_removes_the_steady_error_of_a_constant_push():
     assert u["d_FL"] == pytest.approx(0.5 * d, rel=0.01)
 
 
+def test_fuzzy_integral_anti_windup_holds_at_the_limits_and_clamps():
+    """One control update 0.3 m left of a line (e = 0.3 m): with the saturated fuzzy output
+    doubled, FL and RR are clipped at the upper torque limit and the integral would push
+    them further, so it is held (conditional integration); with the fuzzy part off nothing
+    is clipped and I = e T = 3e-3 m s would give k_i I = 0.15 N m, so it is clamped to
+    integral_limit_Nm / k_i."""
+    from mecanum.tracking.drive import TrackingDrive
+
+    path = T.line(10.0)
+    state = np.array([1.0, 0.3, 0.0, 0.0, 0.0, 0.0])
+    pdi = TrackingController(integral_gain_Nm_per_m_s=50.0)
+    held = TrackingDrive(replace(pdi, output_scale=2.0), path)
+    m = held(0.0, state)
+    assert m[0] == m[3] == 0.25  # FL, RR clipped at the upper limit
+    assert held.cstate[1] == 0.0
+    free = TrackingDrive(replace(pdi, output_scale=0.0), path)
+    np.testing.assert_allclose(free(0.0, state), 0.1, atol=1e-12)
+    assert free.cstate[1] == pytest.approx(pdi.integral_limit_Nm / 50.0, rel=1e-12)
+    m = free(0.01, state)  # the clamped integral acts: k_i I = integral_limit_Nm
+    lim = pdi.integral_limit_Nm
+    np.testing.assert_allclose(m, 0.1 + lim * np.array([1, -1, -1, 1]), atol=1e-12)
+
+
 def test_plants_are_reproducible_and_drivable():
     ctrl = TrackingController()
     a = perturbed_plants(VEH, CONCRETE, ctrl, 5, seed=3)
