@@ -70,7 +70,7 @@ def register(app: typer.Typer) -> None:
             typer.Option(
                 metavar=choices(KINDS),
                 help="fuzzy: membership breakpoints, universes and output scale of the "
-                "paper's controller; pid: kp, kd, ki.",
+                "paper's controller and its integral gain (fuzzy PD + I); pid: kp, kd, ki.",
             ),
         ] = "fuzzy",
         budget: Annotated[
