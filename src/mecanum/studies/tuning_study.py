@@ -3,17 +3,18 @@
 Three controllers on the Fig. 13 scenario (the paper's vehicle on concrete, sinusoid
 A = 0.5 m, lambda = 5 m): the paper's fuzzy controller (our reconstruction, settings derived
 from the vehicle), the fuzzy controller tuned by :func:`mecanum.tracking.tune` (same 15
-rules, tuned breakpoints, universes and output scale) and the PID tuned the same way; in
-three cases: the sinusoid (RMS cross-track error after the first wavelength), an offset start
-(0.3 m left of the path; RMS over the run) and a sideways torque disturbance (RMS after it
-starts), as in the tuning objective (:mod:`mecanum.tracking.robust_tuning`).
+rules, tuned breakpoints, universes and output scale, plus a tuned integral term: fuzzy
+PD + I) and the PID tuned the same way; in three cases: the sinusoid (RMS cross-track error
+after the first wavelength), an offset start (0.3 m left of the path; RMS over the run) and
+a sideways torque disturbance (RMS after it starts), as in the tuning objective
+(:mod:`mecanum.tracking.robust_tuning`).
 
 The tuned controllers of the report are shipped in the package data
 (``mecanum/data/tuned_fuzzy_fig13.toml``, ``tuned_pid_fig13.toml``) so that ``mecanum
 reproduce`` does not spend minutes tuning; they were made by this module's
-:func:`regenerate_shipped` (``python -m mecanum.studies.tuning_study``: CMA-ES, 500
-evaluations, seed 0, 4 plants), and :func:`tuning_comparison` can tune afresh instead
-(``budget=...``).
+:func:`regenerate_shipped` (``python -m mecanum.studies.tuning_study [OUT_DIR] [KIND
+...]``: CMA-ES, 500 evaluations, seed 0, 4 plants; kinds fuzzy and pid by default), and
+:func:`tuning_comparison` can tune afresh instead (``budget=...``).
 """
 
 from __future__ import annotations
@@ -218,7 +219,8 @@ def section(report: Any, folder: Path, quick: bool = False) -> TuningComparison:
     sec = report.section("Tuned controllers (our addition, not in the paper)", "tuning")
     sec.text(
         "The paper's fuzzy controller against the same controller with its membership "
-        "breakpoints, universes and output scale tuned by CMA-ES (mecanum tune), and a PID "
+        "breakpoints, universes and output scale tuned by CMA-ES (mecanum tune), with an added, "
+        "tuned integral term (fuzzy PD + I), and a PID "
         "tuned the same way; the objective is robust: the sinusoid, an offset start and a "
         "sideways torque disturbance, on the nominal and on perturbed vehicles and floors, "
         "with a penalty on chattering torques. Source of the tuned controllers: "
@@ -239,22 +241,27 @@ def regenerate_shipped(
     budget: int = SHIPPED_BUDGET,
     seed: int = SHIPPED_SEED,
     n_plants: int = SHIPPED_PLANTS,
+    kinds: tuple[str, ...] = ("fuzzy", "pid"),
 ) -> dict[str, Path]:
-    """Tune both controllers on the Fig. 13 scenario and write the shipped TOML files (into
-    the package data, or ``out_dir``); this is how the shipped files were made."""
+    """Tune the controllers ``kinds`` (default both) on the Fig. 13 scenario and write the
+    shipped TOML files (into the package data, or ``out_dir``); this is how the shipped files
+    were made."""
     from ..io import atomic_write_text
 
     sc = fig13_scenario()
     where = Path(out_dir) if out_dir is not None else _data("")
     paths = {}
-    for kind, name in SHIPPED.items():
+    for kind in kinds:
+        name = SHIPPED[kind]
         res = rt.tune(sc, kind, budget=budget, seed=seed, n_plants=n_plants)
         paths[kind] = atomic_write_text(where / name, res.to_toml())
         print(f"{kind}: score {res.start_score:.4g} -> {res.score:.4g} in {res.wall_time_s:.0f} s")
     return paths
 
 
-if __name__ == "__main__":  # python -m mecanum.studies.tuning_study [OUT_DIR]
+if __name__ == "__main__":  # python -m mecanum.studies.tuning_study [OUT_DIR] [KIND ...]
     import sys
 
-    regenerate_shipped(sys.argv[1] if len(sys.argv) > 1 else None)
+    out = sys.argv[1] if len(sys.argv) > 1 and sys.argv[1] not in SHIPPED else None
+    kinds = tuple(a for a in sys.argv[1:] if a in SHIPPED) or tuple(SHIPPED)
+    regenerate_shipped(out, kinds=kinds)
