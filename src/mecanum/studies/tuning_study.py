@@ -70,7 +70,7 @@ class TuningComparison:
         return float(t[(case, a)] / t[(case, b)])
 
 
-def _run_case(sc: TrackingScenario, ctrl, case: str):
+def _run_case(sc: TrackingScenario, ctrl, case: str, engine: str = "compiled"):
     path = sc.build_reference()
     init = sc.tracking_initial_state(path)
     duration, dist = sc.duration_s, None
@@ -85,11 +85,11 @@ def _run_case(sc: TrackingScenario, ctrl, case: str):
         dist = rt.disturbance_for(ctrl, duration)
     with warnings.catch_warnings():  # saturation is expected (0.3 m offset); in the table
         warnings.simplefilter("ignore", TrackingWarning)
-        res = _track(sc, path, ctrl, dist, duration, init)
+        res = _track(sc, path, ctrl, dist, duration, init, engine)
     return _row(sc, path, ctrl, case, dist, res), res
 
 
-def _track(sc, path, ctrl, dist, duration, init):
+def _track(sc, path, ctrl, dist, duration, init, engine="compiled"):
     return track(
         sc.build_vehicle(),
         sc.build_surface(),
@@ -99,6 +99,7 @@ def _track(sc, path, ctrl, dist, duration, init):
         sc.dt_s,
         initial=init,
         model=sc.model,
+        engine=engine,
         **sc.model_options(),
     )
 
@@ -136,10 +137,13 @@ def tuning_comparison(
     budget: int | None = None,
     seed: int = 0,
     n_plants: int = 4,
+    engine: str = "compiled",
 ) -> TuningComparison:
     """Paper fuzzy, tuned fuzzy and tuned PID on the sinusoid, an offset start and a torque
     disturbance. ``budget`` None: the shipped tuned controllers (Fig. 13 scenario); else
-    both are tuned now with :func:`mecanum.tracking.tune` (``budget`` evaluations each)."""
+    both are tuned now with :func:`mecanum.tracking.tune` (``budget`` evaluations each).
+    ``engine``: how the comparison runs are integrated (:func:`mecanum.tracking.track`;
+    "simulate" gives the same numbers without compiling the closed loop)."""
     if scenario is None:
         sc = fig13_scenario()
     elif isinstance(scenario, TrackingScenario):
@@ -162,7 +166,7 @@ def tuning_comparison(
     rows, results = [], {}
     for case in rt.CASES:
         for label, ctrl in ctrls.items():
-            row, res = _run_case(sc, ctrl, case)
+            row, res = _run_case(sc, ctrl, case, engine)
             rows.append({"controller": label, **row})
             results[(case, label)] = res
     table = pd.DataFrame(rows)[
@@ -209,7 +213,9 @@ def section(report: Any, folder: Path, quick: bool = False) -> TuningComparison:
     from ..io import atomic_write_text
     from ..plots import save
 
-    comp = tuning_comparison()
+    # quick mode integrates through simulate(): the same numbers (the two engines agree, a
+    # tested property) without compiling the closed loop, which dominates a cold quick run
+    comp = tuning_comparison(engine="simulate" if quick else "compiled")
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     atomic_write_text(
