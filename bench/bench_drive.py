@@ -112,6 +112,21 @@ def main() -> None:
         f"  goal: compiled drive modes within +{100 * GOAL_OVERHEAD:.0f} % of the baseline's "
         f"wall time: worst x{worst:.2f}, {verdict}"
     )
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from _results import merge_results
+
+    merge_results(
+        "drive",
+        {
+            "duration_s": DURATION_S,
+            "wall_ms": {n: 1e3 * min(wall[n]) for n in variants},
+            "ratio_to_torque": {n: min(wall[n]) / base_w for n in variants},
+            "worst_compiled_ratio": worst,
+        },
+    )
 
 
 if __name__ == "__main__":

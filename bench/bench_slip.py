@@ -163,6 +163,26 @@ def main() -> None:
             f"    {method:6s} ({tol}): {rate:10,.1f} sim-s/s, {nfev:,} evaluations"
             f"{'' if ok else ' (FAILED)'}; kernel is {ratio:,.0f}x faster"
         )
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from _results import merge_results
+
+    merge_results(
+        "slip",
+        {
+            "duration_s": DURATION_S,
+            "kernel_sim_s_per_wall_s": rate_kernel,
+            "kernel_sim_s_per_cpu_s": DURATION_S / cpu_kernel,
+            "exact_kernel_same_run_sim_s_per_wall_s": DURATION_S / t_exact,
+            "simulate_sim_s_per_wall_s": DURATION_S / t_api,
+            "batch_vehicles": BATCH_N,
+            "batch_kernel_vehicle_steps_per_s": BATCH_N * b_steps / t_batch,
+            "simulate_batch_vehicle_steps_per_s": BATCH_N * b_steps / t_batch_api,
+            "scipy": {m: {"sim_s_per_wall_s": r, "nfev": n} for m, _, r, n, _ in scipy_rows},
+        },
+    )
 
 
 if __name__ == "__main__":

@@ -9,6 +9,8 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 SCRIPTS = [
     "bench_core.py",
+    "bench_slip.py",
+    "bench_drive.py",
     "bench_fuzzy.py",
     "bench_tracking.py",
     "bench_identify.py",

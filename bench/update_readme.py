@@ -52,6 +52,13 @@ def table(r: dict[str, Any]) -> str:
     cli = _get(r, "cli.command_s")
     cli_base = _get(r, "cli.baseline_pandas_csv_and_plots_s")
     cli_plots = _get(r, "cli.command_with_plots_s")
+    slip_k = _get(r, "slip.kernel_sim_s_per_wall_s")
+    slip_sim = _get(r, "slip.simulate_sim_s_per_wall_s")
+    slip_radau = _get(r, "slip.scipy.Radau.sim_s_per_wall_s")
+    slip_batch = _get(r, "slip.simulate_batch_vehicle_steps_per_s")
+    drv = _get(r, "drive.ratio_to_torque") or {}
+    drv_base = _get(r, "drive.wall_ms")
+    drv_base = drv_base.get("torque (baseline)") if drv_base else None
 
     def ratio(a: Any, b: Any) -> str:
         if a is None or b is None or b == 0:
@@ -70,6 +77,18 @@ def table(r: dict[str, Any]) -> str:
         f"| batch of 10,000 vehicles, 2 threads | {_fmt(batch, '.3g')} vehicle-steps/s | | | "
         f">= 2e7 |",
         f"| first-call compile of the kernel (empty cache) | {_fmt(comp, '.1f')} s | | | |",
+        f"| model `slip`, one vehicle, 20 s at dt = 1 ms: kernel; `simulate()` | "
+        f"{_fmt(slip_k, ',.0f')}; {_fmt(slip_sim, ',.0f')} sim-s/s | scipy Radau (rtol 1e-6) "
+        f"on the same right-hand side: {_fmt(slip_radau, ',.1f')} | {ratio(slip_k, slip_radau)}"
+        f" | >= 2,000 |",
+        f"| model `slip`, `simulate_batch` incl. set-up | {_fmt(slip_batch, '.3g')} "
+        f"vehicle-steps/s | | | |",
+        f"| drive trains, 5 s, compiled loop: torque + motor; wheel_velocity; twist | "
+        f"{_fmt(drv.get('torque + motor'), '.2f')}x; "
+        f"{_fmt(drv.get('wheel_velocity + motor'), '.2f')}x; "
+        f"{_fmt(drv.get('twist + motor'), '.2f')}x the plain run | plain torque `simulate()`: "
+        f"{_fmt(drv_base, '.2f')} ms; twist as a Python callable: "
+        f"{_fmt(drv.get('twist, Python callable'), '.0f')}x | | <= 1.2x |",
         f"| roller-angle batch (56 vehicles x 25,000 steps) | {_fmt(study_b, '.2f')} s | loop of "
         f"`simulate()`: {_fmt(study_loop, '.2f')} s | {ratio(study_loop, study_b)} | |",
         f"| fuzzy control step, 15 rules, 4 outputs (compiled, in loop) | {_fmt(fz, '.2f')} us; "

@@ -370,7 +370,7 @@ def simulate_drive(
         notes=notes,
     )
     if check_validity:
-        warn_validity(traj.validity())
+        warn_validity(traj.validity(adhesion=False))
     return traj
 
 

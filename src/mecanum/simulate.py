@@ -233,7 +233,7 @@ def simulate(
         t, states, torques, stuck, prep.params, prep.vehicle, surface, model, dt_s, method, meta
     )
     if check_validity:
-        warn_validity(traj.validity())
+        warn_validity(traj.validity(adhesion=False))
     return traj
 
 

@@ -331,7 +331,7 @@ class Trajectory:
             }
         return out
 
-    def validity(self) -> dict[str, Any]:
+    def validity(self, adhesion: bool = True) -> dict[str, Any]:
         """Where the run's physics holds (issue warnings with :func:`warn_validity`).
 
         * ``adhesion_exceeded_from_s``: the first time a wheel demands more than its
@@ -340,20 +340,28 @@ class Trajectory:
         * ``stalled_from_s``: the start of a final stretch in which the vehicle is held at
           rest (all wheels stuck) while torques are applied: the torques cannot break it
           loose; None if it is not stalled at the end.
+
+        ``adhesion=False`` leaves out ``max_adhesion_use`` for a model with wheel slip
+        (whose law bounds the force itself), so that the check needs no derived signals:
+        what :func:`mecanum.simulate` uses for its warnings (the contact forces of a slip
+        run cost more than integrating it; they are computed when first read).
         """
         t = self.t
-        slip_any = np.any(self.slip, axis=1)
-        exceeded = float(t[np.argmax(slip_any)]) if np.any(slip_any) else None
+        no_slip = self.model_spec.no_slip
+        exceeded = None
+        if no_slip:  # a model with wheel slip bounds the force itself
+            slip_any = np.any(self.slip, axis=1)
+            exceeded = float(t[np.argmax(slip_any)]) if np.any(slip_any) else None
         stalled = None
         held = self.stuck
         if held[-1] and np.any(np.abs(self.torques[-1]) > 0.0):
             moving = np.nonzero(~held)[0]
             stalled = float(t[moving[-1] + 1]) if moving.size else float(t[0])
-        if not self.model_spec.no_slip:
-            exceeded = None  # a model with wheel slip bounds the force itself
+        out: dict[str, Any] = {"model": self.model}
+        if no_slip or adhesion:
+            out["max_adhesion_use"] = float(np.max(self.adhesion_use))
         return {
-            "model": self.model,
-            "max_adhesion_use": float(np.max(self.adhesion_use)),
+            **out,
             "adhesion_exceeded_from_s": exceeded,
             "valid_model_for_run": None if exceeded is None else SLIP_MODEL,
             "stalled": stalled is not None,
