@@ -411,3 +411,36 @@ def test_diagonal_pattern_at_45_deg(paper_vehicle, concrete):
         np.testing.assert_allclose(tr.X, tr.Y, rtol=1e-10, atol=1e-13)
         np.testing.assert_allclose(tr.omega, 0.0, atol=1e-12)
         np.testing.assert_allclose(tr.wheel_rates[:, [0, 3]], 0.0, atol=1e-10)
+
+
+def test_batched_preparation_gives_bitwise_the_rows_of_one_by_one():
+    """The vectorised set-up of simulate_batch (exact.form_many, Model.prepare_batch) packs
+    exactly the rows that preparing each vehicle alone packs: distinct masses, inertias,
+    per-wheel roller angles and layouts."""
+    import mecanum as mc
+    from mecanum.dynamics import get_model
+    from mecanum.dynamics.exact import form, form_many
+
+    rng = np.random.default_rng(7)
+    vehicles = [
+        mc.make_vehicle(
+            mass_kg=rng.uniform(4, 30),
+            wheel_radius_m=rng.uniform(0.03, 0.1),
+            half_wheelbase_m=rng.uniform(0.1, 0.5),
+            half_track_m=rng.uniform(0.1, 0.4),
+            yaw_inertia_kgm2=rng.uniform(0.2, 3.0),
+            wheel_spin_inertia_kgm2=rng.uniform(1e-4, 3e-3, 4),
+            roller_angle_rad=np.radians(rng.uniform(20, 70, 4)),
+        )
+        for _ in range(37)
+    ]
+    floors = [mc.surface_preset(rng.choice(["concrete", "wood", "marble"])) for _ in vehicles]
+    stacked = form_many(vehicles)
+    for k, v in enumerate(vehicles):
+        one = form(v)
+        for name in ("B", "B_res", "Jw", "c_x", "c_y", "a_ext", "mass_matrix"):
+            np.testing.assert_array_equal(getattr(stacked, name)[k], getattr(one, name))
+    spec = get_model("exact")
+    rows, _ = spec.prepare_batch(vehicles, floors, 1e-3)
+    for k, (v, f) in enumerate(zip(vehicles, floors)):
+        np.testing.assert_array_equal(rows[k], spec.prepare(v, f, 1e-3).params.row)

@@ -15,39 +15,72 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import UserInputError
-from ..kinematics import jacobian
 from ..vehicle import Vehicle
 from .model import ModelForm
 from .noslip import no_slip_model
 
 
 def mass_matrix(vehicle: Vehicle) -> np.ndarray:
-    """Generalised inertia diag(m, m, I_C) + J^T diag(J1) J [kg, kg, kg m^2] (docs/design.md 3)."""
-    j = jacobian(vehicle)
-    m = vehicle.mass_kg
-    return np.diag([m, m, vehicle.yaw_inertia_kgm2]) + j.T @ np.diag(vehicle.spin_inertias_kgm2) @ j
+    """Generalised inertia diag(m, m, I_C) + J^T diag(J1) J [kg, kg, kg m^2] (docs/design.md 3;
+    computed by :func:`form_many`, the one place the exact model's matrices are formed)."""
+    return form_many([vehicle]).mass_matrix[0]
 
 
 def form(vehicle: Vehicle, external_force_body: np.ndarray | None = None) -> ModelForm:
     """The exact model's matrices for the kernel (see :mod:`.model`).
 
     ``external_force_body`` is a constant body-frame (Fx, Fy, Mz) [N, N, N m], e.g. gravity
-    on a slope (:func:`.model.slope_force`).
+    on a slope (:func:`.model.slope_force`). The same arithmetic as :func:`form_many` (one
+    vehicle is a stack of one), so single and batched runs get bitwise the same rows.
     """
-    j = jacobian(vehicle)
-    mm = mass_matrix(vehicle)
+    f_ext = None if external_force_body is None else np.asarray(external_force_body, float)[None]
+    stacked = form_many([vehicle], f_ext)
+    return ModelForm(
+        name="exact",
+        B=stacked.B[0],
+        B_res=stacked.B_res[0],
+        Jw=stacked.Jw[0],
+        c_x=stacked.c_x[0],
+        c_y=stacked.c_y[0],
+        a_ext=stacked.a_ext[0],
+        mass_matrix=stacked.mass_matrix[0],
+    )
+
+
+def form_many(vehicles: list[Vehicle], external_force_body: np.ndarray | None = None) -> ModelForm:
+    """:func:`form` of N vehicles at once, as one :class:`ModelForm` whose arrays carry a
+    leading axis N (B (N, 3, 4), ...); ``external_force_body`` (N, 3) or None. Vectorised
+    over the vehicles (the batch set-up of :func:`mecanum.simulate_batch`): J by
+    :func:`mecanum.kinematics.jacobian`'s formula, M = diag(m, m, I_C) + J^T diag(J1) J,
+    B = M^-1 J^T, c = m M^-1 e_x, m M^-1 e_y, a_ext = M^-1 F_ext."""
+    n = len(vehicles)
+    pos = np.array([v.positions_m for v in vehicles], dtype=float)  # (N, 4, 2)
+    radii = np.array([v.radii_m for v in vehicles], dtype=float)
+    tan_s = np.array([v.handedness * np.tan(v.roller_angles_rad) for v in vehicles])
+    j1 = np.array([v.spin_inertias_kgm2 for v in vehicles], dtype=float)
+    m = np.array([v.mass_kg for v in vehicles], dtype=float)
+    i_c = np.array([v.yaw_inertia_kgm2 for v in vehicles], dtype=float)
+    rows = np.stack(
+        [np.ones((n, 4)), tan_s, -pos[:, :, 1] + tan_s * pos[:, :, 0]], axis=2
+    )  # (N, 4, 3), as kinematics.jacobian
+    j = rows / radii[:, :, None]
+    jt = np.ascontiguousarray(np.swapaxes(j, 1, 2))  # (N, 3, 4)
+    mm = np.zeros((n, 3, 3))
+    mm[:, 0, 0] = m
+    mm[:, 1, 1] = m
+    mm[:, 2, 2] = i_c
+    mm += jt @ (j1[:, :, None] * j)
     minv = np.linalg.inv(mm)
-    b = minv @ j.T
-    f_ext = np.zeros(3) if external_force_body is None else np.asarray(external_force_body, float)
-    m = vehicle.mass_kg
+    b = minv @ jt
+    f_ext = np.zeros((n, 3)) if external_force_body is None else np.asarray(external_force_body)
     return ModelForm(
         name="exact",
         B=b,
         B_res=b,
         Jw=j,
-        c_x=m * minv[:, 0],
-        c_y=m * minv[:, 1],
-        a_ext=minv @ f_ext,
+        c_x=m[:, None] * minv[:, :, 0],
+        c_y=m[:, None] * minv[:, :, 1],
+        a_ext=(minv @ f_ext[:, :, None])[:, :, 0],
         mass_matrix=mm,
     )
 
@@ -61,6 +94,15 @@ def _form_no_options(
     return form(vehicle, external_force_body)
 
 
+def _form_many_no_options(
+    vehicles: list[Vehicle], external_force_body: np.ndarray | None = None, **options
+) -> ModelForm:
+    if options:
+        key = sorted(options)[0]
+        raise UserInputError(key, options[key], "no option with model = 'exact'")
+    return form_many(vehicles, external_force_body)
+
+
 def _any_vehicle(vehicle: Vehicle) -> None:
     """The exact model describes any roller angle per wheel and any layout."""
 
@@ -72,4 +114,5 @@ MODEL = no_slip_model(
     _form_no_options,
     effective_mass_kg=lambda vehicle: vehicle.longitudinal_effective_mass_kg,
     check_vehicle=_any_vehicle,
+    form_many=_form_many_no_options,
 )

@@ -113,22 +113,36 @@ def pack(
 
 
 def pack_many(
-    forms: list[ModelForm],
+    forms: list[ModelForm] | ModelForm,
     vehicles: list[Vehicle],
     surfaces: list[Surface],
     tables: list[np.ndarray] | None = None,
 ) -> np.ndarray:
     """Kernel parameter rows (N, :data:`.layout.KERNEL_PARAMS` size) for N vehicles at once
     (the per-vehicle work is gathering their arrays; the tables of :func:`form_tables`,
-    stacked, are computed here for all of them if not given)."""
-    n = len(forms)
+    stacked, are computed here for all of them if not given). ``forms`` is a list of
+    forms, or one form whose arrays carry the leading axis N (a model's ``form_many``)."""
+    n = len(vehicles)
 
     def st(get) -> np.ndarray:
         return np.stack([np.asarray(get(k), dtype=float) for k in range(n)])
 
-    b = st(lambda k: forms[k].B)
-    b_res = st(lambda k: forms[k].B_res)
-    jw = st(lambda k: forms[k].Jw)
+    if isinstance(forms, ModelForm):  # stacked already
+        stacked = forms
+    else:
+        stacked = ModelForm(
+            name=forms[0].name,
+            B=st(lambda k: forms[k].B),
+            B_res=st(lambda k: forms[k].B_res),
+            Jw=st(lambda k: forms[k].Jw),
+            c_x=st(lambda k: forms[k].c_x),
+            c_y=st(lambda k: forms[k].c_y),
+            a_ext=st(lambda k: forms[k].a_ext),
+            mass_matrix=None,
+        )
+    b = np.asarray(stacked.B, dtype=float)
+    b_res = np.asarray(stacked.B_res, dtype=float)
+    jw = np.asarray(stacked.Jw, dtype=float)
     radii = st(lambda k: vehicles[k].radii_m)
     loads = st(lambda k: vehicles[k].loads_N)
     pos = st(lambda k: vehicles[k].positions_m)
@@ -149,9 +163,9 @@ def pack_many(
         "P": loads,
         "x": pos[:, :, 0],
         "y": pos[:, :, 1],
-        "c_x": st(lambda k: forms[k].c_x),
-        "c_y": st(lambda k: forms[k].c_y),
-        "a_ext": st(lambda k: forms[k].a_ext),
+        "c_x": stacked.c_x,
+        "c_y": stacked.c_y,
+        "a_ext": stacked.a_ext,
         "K": kk[:, 0],
         "F0": f0[:, 0],
         "J1": st(lambda k: vehicles[k].spin_inertias_kgm2),

@@ -63,9 +63,13 @@ def no_slip_model(
     effective_mass_kg: Callable[[Vehicle], float],
     check_vehicle: Callable[[Vehicle], None],
     options: Mapping[str, str] | None = None,
+    form_many: Callable[..., ModelForm] | None = None,
 ) -> Model:
     """A :class:`Model` of the no-slip family from its form builder
-    ``builder(vehicle, external_force_body, **options) -> ModelForm``."""
+    ``builder(vehicle, external_force_body, **options) -> ModelForm`` and, optionally, its
+    vectorised twin ``form_many(vehicles, external_forces (N, 3) | None, **options)``
+    returning one stacked form (which the batch set-up then uses; it must give bitwise the
+    builder's numbers)."""
 
     def prepare(
         vehicle: Vehicle,
@@ -92,6 +96,12 @@ def no_slip_model(
         the packing for the whole stack (:func:`.model.pack_many`)."""
         slope = float(slope_angle_rad)
         opts = tuple(sorted(model_options.items()))
+        if form_many is not None:
+            pairs = [loaded(v, slope) for v in vehicles]
+            vehs = [p[0] for p in pairs]
+            f_ext = None if not slope else np.stack([p[1] for p in pairs])
+            stacked = form_many(vehs, f_ext, **dict(opts))
+            return pack_many(stacked, vehs, list(surfaces)), vehs
         made = [_vehicle_form(builder, v, slope, opts) for v in vehicles]
         vehs = [m[1] for m in made]
         return pack_many([m[0] for m in made], vehs, list(surfaces)), vehs
