@@ -10,6 +10,8 @@ over leading batch dimensions.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from .vehicle import Vehicle
@@ -33,10 +35,16 @@ def jacobian(vehicle: Vehicle) -> np.ndarray:
     For equal delta it is (1/R) [[1, -t, -L], [1, t, L], [1, t, -L], [1, -t, L]],
     L = l + rho t (paper eq. 7; eq. 8's "rho cos + l sin" is erratum 2).
     """
-    pos = vehicle.positions_m
-    t = vehicle.handedness * np.tan(vehicle.roller_angles_rad)
-    rows = np.stack([np.ones(4), t, -pos[:, 1] + t * pos[:, 0]], axis=1)
-    return rows / vehicle.radii_m[:, None]
+    return jacobians([vehicle])[0]
+
+
+def jacobians(vehicles: Sequence[Vehicle]) -> np.ndarray:
+    """:func:`jacobian` of N vehicles at once (N, 4, 3), vectorised over the vehicles."""
+    pos = np.array([v.positions_m for v in vehicles], dtype=float)  # (N, 4, 2)
+    t = np.array([v.handedness * np.tan(v.roller_angles_rad) for v in vehicles], dtype=float)
+    radii = np.array([v.radii_m for v in vehicles], dtype=float)
+    rows = np.stack([np.ones_like(t), t, -pos[:, :, 1] + t * pos[:, :, 0]], axis=2)
+    return rows / radii[:, :, None]
 
 
 def paper_jacobian(vehicle: Vehicle) -> np.ndarray:

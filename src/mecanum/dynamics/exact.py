@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import UserInputError
+from ..kinematics import jacobians
 from ..vehicle import Vehicle
 from .model import ModelForm
 from .noslip import no_slip_model
@@ -51,19 +52,13 @@ def form_many(vehicles: list[Vehicle], external_force_body: np.ndarray | None = 
     """:func:`form` of N vehicles at once, as one :class:`ModelForm` whose arrays carry a
     leading axis N (B (N, 3, 4), ...); ``external_force_body`` (N, 3) or None. Vectorised
     over the vehicles (the batch set-up of :func:`mecanum.simulate_batch`): J by
-    :func:`mecanum.kinematics.jacobian`'s formula, M = diag(m, m, I_C) + J^T diag(J1) J,
+    :func:`mecanum.kinematics.jacobians`, M = diag(m, m, I_C) + J^T diag(J1) J,
     B = M^-1 J^T, c = m M^-1 e_x, m M^-1 e_y, a_ext = M^-1 F_ext."""
     n = len(vehicles)
-    pos = np.array([v.positions_m for v in vehicles], dtype=float)  # (N, 4, 2)
-    radii = np.array([v.radii_m for v in vehicles], dtype=float)
-    tan_s = np.array([v.handedness * np.tan(v.roller_angles_rad) for v in vehicles])
+    j = jacobians(vehicles)  # (N, 4, 3)
     j1 = np.array([v.spin_inertias_kgm2 for v in vehicles], dtype=float)
     m = np.array([v.mass_kg for v in vehicles], dtype=float)
     i_c = np.array([v.yaw_inertia_kgm2 for v in vehicles], dtype=float)
-    rows = np.stack(
-        [np.ones((n, 4)), tan_s, -pos[:, :, 1] + tan_s * pos[:, :, 0]], axis=2
-    )  # (N, 4, 3), as kinematics.jacobian
-    j = rows / radii[:, :, None]
     jt = np.ascontiguousarray(np.swapaxes(j, 1, 2))  # (N, 3, 4)
     mm = np.zeros((n, 3, 3))
     mm[:, 0, 0] = m
