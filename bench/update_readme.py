@@ -35,6 +35,9 @@ def table(r: dict[str, Any]) -> str:
     rk45 = _get(core, "scipy_solve_ivp_20s.RK45_default_tol.sim_s_per_wall_s")
     dop = _get(core, "scipy_solve_ivp_20s.DOP853_rtol1e-11_atol1e-12.sim_s_per_wall_s")
     batch = _get(core, "batch_10000.kernel_vehicle_steps_per_s")
+    batch_api = _get(core, "batch_10000.simulate_batch_vehicle_steps_per_s")
+    prep = _get(core, "batch_10000.prepare_wall_s")
+    prep_one = _get(core, "batch_10000.prepare_one_by_one_wall_s")
     comp = _get(core, "compile.compile_s")
     fz = _get(r, "fuzzy.per_call_us.njit_in_loop_exact")
     fz_py = _get(r, "fuzzy.per_call_us.evaluator_evaluate")
@@ -74,8 +77,11 @@ def table(r: dict[str, Any]) -> str:
         f"DOP853 (1e-11): {_fmt(dop, ',.0f')} | {ratio(k, rk45)} vs RK45 | >= 5,000 |",
         f"| the same through `simulate()` (set-up, integration, Trajectory) | "
         f"{_fmt(sim, ',.0f')} sim-s/s | | {ratio(sim, rk45)} vs RK45 | |",
-        f"| batch of 10,000 vehicles, 2 threads | {_fmt(batch, '.3g')} vehicle-steps/s | | | "
-        f">= 2e7 |",
+        f"| batch of 10,000 vehicles, 2 threads, kernel | {_fmt(batch, '.3g')} vehicle-steps/s "
+        f"| | | >= 4e7 |",
+        f"| `simulate_batch` of 10,000 distinct vehicles, 2 s, end to end (set-up "
+        f"{_fmt(prep, '.2f')} s) | {_fmt(batch_api, '.3g')} vehicle-steps/s | the set-up "
+        f"one vehicle at a time: {_fmt(prep_one, '.2f')} s | {ratio(prep_one, prep)} | >= 2e7 |",
         f"| first-call compile of the kernel (empty cache) | {_fmt(comp, '.1f')} s | | | |",
         f"| model `slip`, one vehicle, 20 s at dt = 1 ms: kernel; `simulate()` | "
         f"{_fmt(slip_k, ',.0f')}; {_fmt(slip_sim, ',.0f')} sim-s/s | scipy Radau (rtol 1e-6) "
