@@ -108,7 +108,7 @@ nav:
       - Sweeps: sweeps.md
       - Reliability: reliability.md
   - API reference:
-      - Parameters (vehicle, surface): api/parameters.md
+      - Parameters (vehicle, surface, motor): api/parameters.md
       - Kinematics: api/kinematics.md
       - Dynamics: api/dynamics.md
       - Simulation and Trajectory: api/simulate.md

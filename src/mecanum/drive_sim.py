@@ -184,7 +184,7 @@ class DriveRecord:
         return 1.0 - self.electrical_energy / self.motor.battery.energy_J
 
     def saturation_intervals(self) -> list[list[tuple[float, float]]]:
-        """Per wheel, the intervals [start, end] [s] in which the motor limit clipped it
+        """Per wheel, the intervals (start, end) [s] in which the motor limit clipped it
         (sample times: a clip in the step ending at sample k spans t[k-1] .. t[k])."""
         out = []
         t = self.t
