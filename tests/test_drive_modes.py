@@ -272,6 +272,9 @@ def test_drive_examples_run_and_log_the_drive_train(name, tmp_path) -> None:
         assert 0.99 < csv["state_of_charge"].iloc[-1] < 1.0
     elif name == "drive_twist.toml":  # the 1.5 m/s knot is beyond the wheel limit: flagged
         assert drive["twist_scaled"] and drive["notes"]
+        # it ends commanded to rest: the PI loop's residual torques holding the vehicle are
+        # not a stall (the warning said so before)
+        assert summary["stalled"] is False and summary["stalled_from_s"] is None
     else:  # the motor's no-load speed holds the torque drive back
         assert all(drive["saturation"][f"wheel_{i}"]["saturated"] for i in range(1, 5))
         assert summary["final_speed_m_s"] < GEAR_MOTOR.no_load_wheel_speed_rad_s * 0.05

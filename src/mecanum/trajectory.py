@@ -354,7 +354,7 @@ class Trajectory:
             exceeded = float(t[np.argmax(slip_any)]) if np.any(slip_any) else None
         stalled = None
         held = self.stuck
-        if held[-1] and np.any(np.abs(self.torques[-1]) > 0.0):
+        if held[-1] and np.any(np.abs(self.torques[-1]) > 0.0) and not self._commanded_to_rest():
             moving = np.nonzero(~held)[0]
             stalled = float(t[moving[-1] + 1]) if moving.size else float(t[0])
         out: dict[str, Any] = {"model": self.model}
@@ -367,6 +367,15 @@ class Trajectory:
             "stalled": stalled is not None,
             "stalled_from_s": stalled,
         }
+
+    def _commanded_to_rest(self) -> bool:
+        """A drive train in a velocity mode commanded every wheel to zero speed at the end:
+        its loop's residual torques holding the vehicle are not a stall."""
+        record = self.meta.get("drive")
+        command = getattr(record, "command", None)
+        if command is None or command.shape[0] == 0 or np.any(np.isnan(command[-1])):
+            return False  # torque mode (NaN commands) or no drive train
+        return bool(np.all(command[-1] == 0.0))
 
     def _repr_html_(self) -> str:  # Jupyter's rich display (mecanum.display)
         from .display import html
