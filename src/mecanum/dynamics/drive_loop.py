@@ -123,10 +123,12 @@ def _current(m, w, c):
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
-def _control(t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat):
+def _control(t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat, scale, eval_cmd):
     """The torque command of one control instant (PI modes) or one step (torque mode),
     written to mcmd (4,); commanded wheel speeds to wcmd; csat (4,): the PI output was
-    clipped at this instant. Returns the twist scale."""
+    clipped at this instant. Returns the twist scale. ``eval_cmd`` False (PI modes): the
+    command is constant and wcmd, ``scale`` already hold it (no schedule lookup or inverse
+    kinematics per control instant; the same numbers)."""
     mode = c[C_MODE]
     if mode == MODE_TORQUE:
         a0, a1, a2, a3 = _torques4_side(t + 0.5 * dt, cmd_t, cmd_v, 0, False)
@@ -135,6 +137,16 @@ def _control(t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat):
             wcmd[i] = np.nan
             csat[i] = False  # clipped per step in the loop (the command itself is kept)
         return 1.0
+    if eval_cmd:
+        scale = _command_speeds(t, c, cmd_t, cmd_v, wcmd)
+    return _pi(dt, rates, integral, c, mcmd, wcmd, csat, scale)
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+def _command_speeds(t, c, cmd_t, cmd_v, wcmd):
+    """The commanded wheel speeds at t (twist mode: inverse kinematics, scaled together at
+    the wheel limit) written to wcmd; returns the twist scale."""
+    mode = c[C_MODE]
     a0, a1, a2, a3 = _torques4_side(t, cmd_t, cmd_v, 0, False)
     scale = 1.0
     if mode == MODE_TWIST:
@@ -149,6 +161,13 @@ def _control(t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat):
                 wcmd[i] *= scale
     else:
         wcmd[0], wcmd[1], wcmd[2], wcmd[3] = a0, a1, a2, a3
+    return scale
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+def _pi(dt, rates, integral, c, mcmd, wcmd, csat, scale):
+    """The four PI wheel-speed loops of one control instant (anti-windup: conditional
+    integration), their outputs clipped by the motor; returns ``scale`` unchanged."""
     period = c[C_NSUB] * dt
     for i in range(4):
         e = wcmd[i] - rates[i]
@@ -238,7 +257,10 @@ def drive_loop_noslip(
     for n in range(n_steps):
         t = n * dt
         if n == 0 or every_step or (c[C_MODE] != MODE_TORQUE and n % n_sub == 0):
-            scale = _control(t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat)
+            scale = _control(
+                t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat, scale,
+                n == 0 or cmd_t.shape[0] > 1,
+            )  # fmt: skip
             # a PI output was clipped at these very rates (a torque command is not)
             fresh = c[C_MODE] != MODE_TORQUE
         else:
@@ -305,7 +327,10 @@ def drive_loop_slip(
         for i in range(4):
             rates[i] = s[6 + i]
         if n == 0 or every_step or (c[C_MODE] != MODE_TORQUE and n % n_sub == 0):
-            scale = _control(t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat)
+            scale = _control(
+                t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat, scale,
+                n == 0 or cmd_t.shape[0] > 1,
+            )  # fmt: skip
             # a PI output was clipped at these very rates (a torque command is not)
             fresh = c[C_MODE] != MODE_TORQUE
         else:
