@@ -42,235 +42,418 @@ BLOCK = 64
 #: kernel's Taylor rotation; faster-turning vehicles take the scalar path.
 MAX_TURN_RAD = K.SMALL_ANGLE_RAD
 
+# What makes the loop over a block's vehicles vectorise (checked in the assembly: packed
+# ymm arithmetic, vectorisation width 4): each block keeps three flat buffers of rows of
+# BLOCK values (row r, vehicle i at r * BLOCK + i): the parameters Q and the working set W,
+# which the step only reads, and its results O, which it only writes; indices are unsigned
+# (_at: no negative-index wraparound select, which made the access pattern opaque to the
+# vectoriser); the per-wheel terms are four calls, not a nested loop; min/max are selects
+# (the builtins are calls when the vectoriser runs). With one 2-D array per quantity,
+# updated in place, the loop compiled to scalar code (too many run-time alias checks).
+_RS = 0  # state, 6 rows
+_RC = _RS + 6  # cos of the heading
+_RSN = _RC + 1  # sin of the heading
+_RMA = _RSN + 1  # torques at t, t + dt/2, t + dt: 4 rows each
+_RMB = _RMA + 4
+_RMC = _RMB + 4
+_RSK = _RMC + 4  # stuck-set indicator, 4 rows
+_RPM = _RSK + 4  # P_S, 9 rows
+_RHM = _RPM + 9  # H_S, 12 rows
+_RMODE = _RHM + 12  # stuck-set code (-1: always the scalar kernel)
+_ROWS = _RMODE + 1
+# Rows of O: the new state, its cos/sin, the flag.
+_OS = 0
+_OC = 6
+_OSN = 7
+_OFLAG = 8  # 1.0: the scalar kernel redoes the vehicle's step
+_OROWS = 9
+
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True, fastmath=True)
-def _acc(P, i, vx, vy, om, g0, g1, g2):
+def _at(row, i):
+    """Index of vehicle i (unsigned) in a row of a block buffer. Unsigned, so that numba
+    emits no negative-index wraparound select: that select hides the access pattern from
+    the compiler's vectoriser ("unsafe indirect dependence")."""
+    return nb.uint64(row * BLOCK) + i
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True, fastmath=True)
+def _fmin(a, b):
+    """min(a, b) as a select, inlined in numba's IR (the builtin is a call when the
+    vectoriser runs, and a call stops it)."""
+    return a if a < b else b
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True, fastmath=True)
+def _fmax(a, b):
+    """max(a, b) as a select (see :func:`_fmin`)."""
+    return a if a > b else b
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True, fastmath=True)
+def _wheel_speed(Q, W, i, w, vx, vy, om):
+    """Rolling speed of wheel w of vehicle i of the block at the body twist [m/s]."""
+    return (
+        Q[_at((K.JR0 + 3 * w), i)] * vx
+        + Q[_at((K.JR0 + 3 * w + 1), i)] * vy
+        + Q[_at((K.JR0 + 3 * w + 2), i)] * om
+    )
+
+
+# The per-wheel terms are written as one function called four times with the wheel index
+# a constant, not as a `for w in range(4)` loop: a loop nested in the loop over vehicles
+# keeps the compiler's vectoriser off that loop (it vectorises innermost loops only, and
+# the wheel loop is unrolled only later).
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True, fastmath=True)
+def _acc_wheel(Q, W, i, w, bit, vx, vy, om, a0, a1, a2, vmin, code):
+    """Wheel w's rolling resistance taken from the body acceleration; vmin and the sign
+    code updated (bit = 2**w)."""
+    v = _wheel_speed(Q, W, i, w, vx, vy, om)
+    fwd = v > 0.0
+    sgn = 1.0 if fwd else -1.0
+    q = rolling_moment_fast(Q[_at((K.PRK0 + w), i)], Q[_at((K.PRF0 + w), i)], v, sgn)
+    return (
+        a0 - Q[_at((K.BR0 + w), i)] * q,
+        a1 - Q[_at((K.BR0 + 4 + w), i)] * q,
+        a2 - Q[_at((K.BR0 + 8 + w), i)] * q,
+        _fmin(vmin, abs(v)),
+        code + (bit if fwd else 0.0),
+    )
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True, fastmath=True)
+def _code_wheel(Q, W, i, w, bit, vx, vy, om, vmin, code):
+    """vmin and the sign code updated with wheel w (as :func:`_acc_wheel`)."""
+    v = _wheel_speed(Q, W, i, w, vx, vy, om)
+    return _fmin(vmin, abs(v)), code + (bit if v > 0.0 else 0.0)
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True, fastmath=True)
+def _held_wheel(Q, W, i, w, bit, vx, vy, om, a0, a1, a2, vmin, code, rest):
+    """:func:`_acc_wheel` for a block with stuck sets: a held wheel (row SK) carries no
+    resistance and leaves vmin and the sign code alone; rest gets bit if |v| <= VZERO."""
+    v = _wheel_speed(Q, W, i, w, vx, vy, om)
+    fwd = v > 0.0
+    sgn = 1.0 if fwd else -1.0
+    # selects, not arithmetic masks (fastmath may reassociate x + 0 * 1e300), with
+    # every load outside them (a load under a condition stops the vectoriser)
+    held = W[_at((_RSK + w), i)] > 0.5
+    q_roll = rolling_moment_fast(Q[_at((K.PRK0 + w), i)], Q[_at((K.PRF0 + w), i)], v, sgn)
+    q = 0.0 if held else q_roll
+    return (
+        a0 - Q[_at((K.BR0 + w), i)] * q,
+        a1 - Q[_at((K.BR0 + 4 + w), i)] * q,
+        a2 - Q[_at((K.BR0 + 8 + w), i)] * q,
+        vmin if held else _fmin(vmin, abs(v)),
+        code + (bit if (fwd & (not held)) else 0.0),
+        rest + (bit if abs(v) <= K.VZERO else 0.0),
+    )
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True, fastmath=True)
+def _margin_wheel(Q, W, i, w, a0, a1, a2, mg):
+    """mg updated with wheel w's holding margin b_w - |h_w| if w is in the stuck set."""
+    h = (
+        W[_at((_RHM + 3 * w), i)] * a0
+        + W[_at((_RHM + 3 * w + 1), i)] * a1
+        + W[_at((_RHM + 3 * w + 2), i)] * a2
+    )
+    m_w = Q[_at((K.PRF0 + w), i)] - abs(h)  # loaded unconditionally (vectoriser)
+    return _fmin(mg, m_w) if W[_at((_RSK + w), i)] > 0.5 else mg
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True, fastmath=True)
+def _acc(Q, W, i, vx, vy, om, g0, g1, g2):
     """Body acceleration of vehicle i of the block while every wheel rolls (Coulomb sign
     sign(v)), the smallest rolling speed |v| and a code of the four signs (bit i: wheel
     i + 1 rolls forward). Same equation as kernel._acc_mode with no stuck wheel."""
-    a0 = om * (vy * P[K.CX0, i] - vx * P[K.CY0, i]) + g0
-    a1 = om * (vy * P[K.CX0 + 1, i] - vx * P[K.CY0 + 1, i]) + g1
-    a2 = om * (vy * P[K.CX0 + 2, i] - vx * P[K.CY0 + 2, i]) + g2
-    vmin = 1e300
-    code = 0.0
-    bit = 1.0
-    for w in range(4):
-        v = P[K.JR0 + 3 * w, i] * vx + P[K.JR0 + 3 * w + 1, i] * vy + P[K.JR0 + 3 * w + 2, i] * om
-        fwd = v > 0.0
-        sgn = 1.0 if fwd else -1.0
-        q = rolling_moment_fast(P[K.PRK0 + w, i], P[K.PRF0 + w, i], v, sgn)
-        a0 -= P[K.BR0 + w, i] * q
-        a1 -= P[K.BR0 + 4 + w, i] * q
-        a2 -= P[K.BR0 + 8 + w, i] * q
-        vmin = min(vmin, abs(v))
-        code += bit if fwd else 0.0
-        bit *= 2.0
+    a0 = om * (vy * Q[_at((K.CX0), i)] - vx * Q[_at((K.CY0), i)]) + g0
+    a1 = om * (vy * Q[_at((K.CX0 + 1), i)] - vx * Q[_at((K.CY0 + 1), i)]) + g1
+    a2 = om * (vy * Q[_at((K.CX0 + 2), i)] - vx * Q[_at((K.CY0 + 2), i)]) + g2
+    a0, a1, a2, vmin, code = _acc_wheel(Q, W, i, 0, 1.0, vx, vy, om, a0, a1, a2, 1e300, 0.0)
+    a0, a1, a2, vmin, code = _acc_wheel(Q, W, i, 1, 2.0, vx, vy, om, a0, a1, a2, vmin, code)
+    a0, a1, a2, vmin, code = _acc_wheel(Q, W, i, 2, 4.0, vx, vy, om, a0, a1, a2, vmin, code)
+    a0, a1, a2, vmin, code = _acc_wheel(Q, W, i, 3, 8.0, vx, vy, om, a0, a1, a2, vmin, code)
     return a0, a1, a2, vmin, code
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True, fastmath=True)
-def _code(P, i, vx, vy, om):
+def _code(Q, W, i, vx, vy, om):
     """Smallest rolling speed and sign code (as :func:`_acc`) at a twist."""
-    vmin = 1e300
-    code = 0.0
-    bit = 1.0
-    for w in range(4):
-        v = P[K.JR0 + 3 * w, i] * vx + P[K.JR0 + 3 * w + 1, i] * vy + P[K.JR0 + 3 * w + 2, i] * om
-        vmin = min(vmin, abs(v))
-        code += bit if v > 0.0 else 0.0
-        bit *= 2.0
+    vmin, code = _code_wheel(Q, W, i, 0, 1.0, vx, vy, om, 1e300, 0.0)
+    vmin, code = _code_wheel(Q, W, i, 1, 2.0, vx, vy, om, vmin, code)
+    vmin, code = _code_wheel(Q, W, i, 2, 4.0, vx, vy, om, vmin, code)
+    vmin, code = _code_wheel(Q, W, i, 3, 8.0, vx, vy, om, vmin, code)
     return vmin, code
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True, fastmath=True)
-def _g(P, i, m0, m1, m2, m3):
+def _g(Q, W, i, m0, m1, m2, m3):
     """B M + a_ext of vehicle i of the block."""
-    g0 = P[K.B0, i] * m0 + P[K.B0 + 1, i] * m1 + P[K.B0 + 2, i] * m2 + P[K.B0 + 3, i] * m3
-    g1 = P[K.B0 + 4, i] * m0 + P[K.B0 + 5, i] * m1 + P[K.B0 + 6, i] * m2 + P[K.B0 + 7, i] * m3
-    g2 = P[K.B0 + 8, i] * m0 + P[K.B0 + 9, i] * m1 + P[K.B0 + 10, i] * m2 + P[K.B0 + 11, i] * m3
-    return g0 + P[K.AE0, i], g1 + P[K.AE0 + 1, i], g2 + P[K.AE0 + 2, i]
+    g0 = (
+        Q[_at((K.B0), i)] * m0
+        + Q[_at((K.B0 + 1), i)] * m1
+        + Q[_at((K.B0 + 2), i)] * m2
+        + Q[_at((K.B0 + 3), i)] * m3
+    )
+    g1 = (
+        Q[_at((K.B0 + 4), i)] * m0
+        + Q[_at((K.B0 + 5), i)] * m1
+        + Q[_at((K.B0 + 6), i)] * m2
+        + Q[_at((K.B0 + 7), i)] * m3
+    )
+    g2 = (
+        Q[_at((K.B0 + 8), i)] * m0
+        + Q[_at((K.B0 + 9), i)] * m1
+        + Q[_at((K.B0 + 10), i)] * m2
+        + Q[_at((K.B0 + 11), i)] * m3
+    )
+    return (
+        g0 + Q[_at((K.AE0), i)],
+        g1 + Q[_at((K.AE0 + 1), i)],
+        g2 + Q[_at((K.AE0 + 2), i)],
+    )
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True, fastmath=True)
-def _vector_step(n, dt, P, S, C, Sn, MA, MB, MC, flag):
-    """One RK4 step of the n vehicles of a block (state S (6, n), heading cos/sin C, Sn),
-    torques at t, t + dt/2, t + dt in MA, MB, MC (4, n). Sets flag[i] where the vector path
-    does not apply (the caller redoes those vehicles with the scalar kernel)."""
+def _vector_step(n, dt, Q, W, O):
+    """One RK4 step of the n vehicles of a block: parameters Q, state, heading cos/sin and
+    torques at t, t + dt/2, t + dt in W (rows _RS.., see there); the new state, cos/sin and
+    the flag (1.0 where the vector path does not apply: the caller redoes those vehicles
+    with the scalar kernel) to O (rows _OS..). Q and W are only read, O only written."""
     h = 0.5 * dt
     w6 = dt / 6.0
-    for i in range(n):
-        vx = S[3, i]
-        vy = S[4, i]
-        om = S[5, i]
-        c0 = C[i]
-        s0 = Sn[i]
-        g0, g1, g2 = _g(P, i, MA[0, i], MA[1, i], MA[2, i], MA[3, i])
-        a3, a4, a5, ua, ka = _acc(P, i, vx, vy, om, g0, g1, g2)
+    for i in range(nb.uint64(n)):  # unsigned: see _at
+        vx = W[_at((_RS + 3), i)]
+        vy = W[_at((_RS + 4), i)]
+        om = W[_at((_RS + 5), i)]
+        c0 = W[_at(_RC, i)]
+        s0 = W[_at(_RSN, i)]
+        g0, g1, g2 = _g(
+            Q,
+            W,
+            i,
+            W[_at((_RMA + 0), i)],
+            W[_at((_RMA + 1), i)],
+            W[_at((_RMA + 2), i)],
+            W[_at((_RMA + 3), i)],
+        )
+        a3, a4, a5, ua, ka = _acc(Q, W, i, vx, vy, om, g0, g1, g2)
         a0 = vx * c0 - vy * s0
         a1 = vx * s0 + vy * c0
-        g0, g1, g2 = _g(P, i, MB[0, i], MB[1, i], MB[2, i], MB[3, i])
+        g0, g1, g2 = _g(
+            Q,
+            W,
+            i,
+            W[_at((_RMB + 0), i)],
+            W[_at((_RMB + 1), i)],
+            W[_at((_RMB + 2), i)],
+            W[_at((_RMB + 3), i)],
+        )
         bvx = vx + h * a3
         bvy = vy + h * a4
         bom = om + h * a5
         cb, sb = K.rotate_taylor(c0, s0, h * om)
-        b3, b4, b5, ub, kb = _acc(P, i, bvx, bvy, bom, g0, g1, g2)
+        b3, b4, b5, ub, kb = _acc(Q, W, i, bvx, bvy, bom, g0, g1, g2)
         b0 = bvx * cb - bvy * sb
         b1 = bvx * sb + bvy * cb
         cvx = vx + h * b3
         cvy = vy + h * b4
         com = om + h * b5
         cc, sc = K.rotate_taylor(c0, s0, h * bom)
-        c3, c4, c5, uc, kc = _acc(P, i, cvx, cvy, com, g0, g1, g2)
+        c3, c4, c5, uc, kc = _acc(Q, W, i, cvx, cvy, com, g0, g1, g2)
         cx0 = cvx * cc - cvy * sc
         cx1 = cvx * sc + cvy * cc
-        g0, g1, g2 = _g(P, i, MC[0, i], MC[1, i], MC[2, i], MC[3, i])
+        g0, g1, g2 = _g(
+            Q,
+            W,
+            i,
+            W[_at((_RMC + 0), i)],
+            W[_at((_RMC + 1), i)],
+            W[_at((_RMC + 2), i)],
+            W[_at((_RMC + 3), i)],
+        )
         dvx = vx + dt * c3
         dvy = vy + dt * c4
         dom = om + dt * c5
         cd, sd = K.rotate_taylor(c0, s0, dt * com)
-        d3, d4, d5, ud, kd = _acc(P, i, dvx, dvy, dom, g0, g1, g2)
+        d3, d4, d5, ud, kd = _acc(Q, W, i, dvx, dvy, dom, g0, g1, g2)
         e0 = dvx * cd - dvy * sd
         e1 = dvx * sd + dvy * cd
         dpsi = w6 * (om + 2.0 * bom + 2.0 * com + dom)
-        S[0, i] += w6 * (a0 + 2.0 * b0 + 2.0 * cx0 + e0)
-        S[1, i] += w6 * (a1 + 2.0 * b1 + 2.0 * cx1 + e1)
-        S[2, i] += dpsi
-        S[3, i] = vx + w6 * (a3 + 2.0 * b3 + 2.0 * c3 + d3)
-        S[4, i] = vy + w6 * (a4 + 2.0 * b4 + 2.0 * c4 + d4)
-        S[5, i] = om + w6 * (a5 + 2.0 * b5 + 2.0 * c5 + d5)
+        O[_at((_OS + 0), i)] = W[_at((_RS + 0), i)] + w6 * (a0 + 2.0 * b0 + 2.0 * cx0 + e0)
+        O[_at((_OS + 1), i)] = W[_at((_RS + 1), i)] + w6 * (a1 + 2.0 * b1 + 2.0 * cx1 + e1)
+        O[_at((_OS + 2), i)] = W[_at((_RS + 2), i)] + dpsi
+        nvx = vx + w6 * (a3 + 2.0 * b3 + 2.0 * c3 + d3)
+        nvy = vy + w6 * (a4 + 2.0 * b4 + 2.0 * c4 + d4)
+        nom = om + w6 * (a5 + 2.0 * b5 + 2.0 * c5 + d5)
+        O[_at((_OS + 3), i)] = nvx
+        O[_at((_OS + 4), i)] = nvy
+        O[_at((_OS + 5), i)] = nom
         cn, sn = K.rotate_taylor(c0, s0, dpsi)
         r = 1.5 - 0.5 * (cn * cn + sn * sn)  # one Newton step of 1/sqrt: keeps c^2 + s^2 = 1
-        C[i] = cn * r
-        Sn[i] = sn * r
-        ue, ke = _code(P, i, S[3, i], S[4, i], S[5, i])
-        turn = max(abs(h * om), abs(h * bom), abs(dt * com), abs(dpsi))
+        O[_at(_OC, i)] = cn * r
+        O[_at(_OSN, i)] = sn * r
+        ue, ke = _code(Q, W, i, nvx, nvy, nom)
+        turn = _fmax(_fmax(abs(h * om), abs(h * bom)), _fmax(abs(dt * com), abs(dpsi)))
         # a wheel at or through zero speed: the scalar kernel's stick-slip events apply
-        slow = min(min(min(ua, ub), min(uc, ud)), ue) <= K.VZERO
-        turned = ka != kb or ka != kc or ka != kd or ka != ke
-        flag[i] = slow or turned or turn > MAX_TURN_RAD
+        slow = _fmin(_fmin(_fmin(ua, ub), _fmin(uc, ud)), ue) <= K.VZERO
+        # bitwise | on the comparisons, not `or`: no branch in the loop body
+        turned = (ka != kb) | (ka != kc) | (ka != kd) | (ka != ke)
+        O[_at(_OFLAG, i)] = 1.0 if (slow | turned | (turn > MAX_TURN_RAD)) else 0.0
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True, fastmath=True)
-def _acc_held(P, i, vx, vy, om, g0, g1, g2, SK):
+def _acc_held(Q, W, i, vx, vy, om, g0, g1, g2):
     """Free body acceleration of vehicle i of the block with the wheels of its stuck set
-    (SK[w, i] = 1.0) carrying no resistance (kernel._afree), the smallest rolling speed of
-    the other wheels, their sign code (as :func:`_acc`) and the code of the wheels at rest
-    (bit w: |v_w| <= VZERO)."""
-    a0 = om * (vy * P[K.CX0, i] - vx * P[K.CY0, i]) + g0
-    a1 = om * (vy * P[K.CX0 + 1, i] - vx * P[K.CY0 + 1, i]) + g1
-    a2 = om * (vy * P[K.CX0 + 2, i] - vx * P[K.CY0 + 2, i]) + g2
-    vmin = 1e300
-    code = 0.0
-    rest = 0.0
-    bit = 1.0
-    for w in range(4):
-        v = P[K.JR0 + 3 * w, i] * vx + P[K.JR0 + 3 * w + 1, i] * vy + P[K.JR0 + 3 * w + 2, i] * om
-        fwd = v > 0.0
-        sgn = 1.0 if fwd else -1.0
-        # selects, not arithmetic masks (fastmath may reassociate x + 0 * 1e300), with
-        # every load outside them (a load under a condition stops the vectoriser)
-        held = SK[w, i] > 0.5
-        q_roll = rolling_moment_fast(P[K.PRK0 + w, i], P[K.PRF0 + w, i], v, sgn)
-        q = 0.0 if held else q_roll
-        a0 -= P[K.BR0 + w, i] * q
-        a1 -= P[K.BR0 + 4 + w, i] * q
-        a2 -= P[K.BR0 + 8 + w, i] * q
-        vmin = vmin if held else min(vmin, abs(v))
-        code += bit if (fwd & (not held)) else 0.0
-        rest += bit if abs(v) <= K.VZERO else 0.0
-        bit *= 2.0
+    (row SK of the block, 1.0 for a held wheel) carrying no resistance (kernel._afree), the
+    smallest rolling speed of the other wheels, their sign code (as :func:`_acc`) and the
+    code of the wheels at rest (bit w: |v_w| <= VZERO)."""
+    a0 = om * (vy * Q[_at((K.CX0), i)] - vx * Q[_at((K.CY0), i)]) + g0
+    a1 = om * (vy * Q[_at((K.CX0 + 1), i)] - vx * Q[_at((K.CY0 + 1), i)]) + g1
+    a2 = om * (vy * Q[_at((K.CX0 + 2), i)] - vx * Q[_at((K.CY0 + 2), i)]) + g2
+    a0, a1, a2, vmin, code, rest = _held_wheel(
+        Q, W, i, 0, 1.0, vx, vy, om, a0, a1, a2, 1e300, 0.0, 0.0
+    )
+    a0, a1, a2, vmin, code, rest = _held_wheel(
+        Q, W, i, 1, 2.0, vx, vy, om, a0, a1, a2, vmin, code, rest
+    )
+    a0, a1, a2, vmin, code, rest = _held_wheel(
+        Q, W, i, 2, 4.0, vx, vy, om, a0, a1, a2, vmin, code, rest
+    )
+    a0, a1, a2, vmin, code, rest = _held_wheel(
+        Q, W, i, 3, 8.0, vx, vy, om, a0, a1, a2, vmin, code, rest
+    )
     return a0, a1, a2, vmin, code, rest
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True, fastmath=True)
-def _project(PM, i, a0, a1, a2):
-    """The held mode's body acceleration P_S a_free (PM (9, n): P_S row-major per vehicle)."""
+def _project(Q, W, i, a0, a1, a2):
+    """The held mode's body acceleration P_S a_free (rows PM: P_S row-major per vehicle)."""
     return (
-        PM[0, i] * a0 + PM[1, i] * a1 + PM[2, i] * a2,
-        PM[3, i] * a0 + PM[4, i] * a1 + PM[5, i] * a2,
-        PM[6, i] * a0 + PM[7, i] * a1 + PM[8, i] * a2,
+        W[_at((_RPM + 0), i)] * a0 + W[_at((_RPM + 1), i)] * a1 + W[_at((_RPM + 2), i)] * a2,
+        W[_at((_RPM + 3), i)] * a0 + W[_at((_RPM + 4), i)] * a1 + W[_at((_RPM + 5), i)] * a2,
+        W[_at((_RPM + 6), i)] * a0 + W[_at((_RPM + 7), i)] * a1 + W[_at((_RPM + 8), i)] * a2,
     )
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True, fastmath=True)
-def _margin(P, HM, SK, i, a0, a1, a2):
+def _margin(Q, W, i, a0, a1, a2):
     """Holding margin min over the stuck set of b_w - |h_w|, h = H_S a_free (+1e300 for an
     empty set) [N m]; kernel._margin_simple."""
-    mg = 1e300
-    for w in range(4):
-        h = HM[3 * w, i] * a0 + HM[3 * w + 1, i] * a1 + HM[3 * w + 2, i] * a2
-        m_w = P[K.PRF0 + w, i] - abs(h)  # loaded unconditionally (vectoriser)
-        mg = min(mg, m_w) if SK[w, i] > 0.5 else mg
+    mg = _margin_wheel(Q, W, i, 0, a0, a1, a2, 1e300)
+    mg = _margin_wheel(Q, W, i, 1, a0, a1, a2, mg)
+    mg = _margin_wheel(Q, W, i, 2, a0, a1, a2, mg)
+    mg = _margin_wheel(Q, W, i, 3, a0, a1, a2, mg)
     return mg
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True, fastmath=True)
-def _vector_step_held(n, dt, P, S, C, Sn, MA, MB, MC, flag, SK, PM, HM, MODE):
+def _vector_step_held(n, dt, Q, W, O):
     """:func:`_vector_step` for a block in which some vehicles have wheels held at rest:
-    each vehicle steps in its mode (stuck set MODE[i], tables SK, PM, HM loaded by the
+    each vehicle steps in its mode (stuck set W[_at(_RMODE, i)], tables SK, PM, HM loaded by the
     caller), and is flagged for the scalar kernel unless that mode holds through the step
     exactly as :func:`.kernel._step_one_mode` requires: the wheels at rest at the start are
     the stuck set, its holding margin is met at the start and the end, and the other wheels
     keep rolling with one sign."""
     h = 0.5 * dt
     w6 = dt / 6.0
-    for i in range(n):
-        vx = S[3, i]
-        vy = S[4, i]
-        om = S[5, i]
-        c0 = C[i]
-        s0 = Sn[i]
-        g0, g1, g2 = _g(P, i, MA[0, i], MA[1, i], MA[2, i], MA[3, i])
-        f0, f1, f2, ua, ka, ra = _acc_held(P, i, vx, vy, om, g0, g1, g2, SK)
-        ma = _margin(P, HM, SK, i, f0, f1, f2)
-        a3, a4, a5 = _project(PM, i, f0, f1, f2)
+    for i in range(nb.uint64(n)):  # unsigned: see _at
+        vx = W[_at((_RS + 3), i)]
+        vy = W[_at((_RS + 4), i)]
+        om = W[_at((_RS + 5), i)]
+        c0 = W[_at(_RC, i)]
+        s0 = W[_at(_RSN, i)]
+        g0, g1, g2 = _g(
+            Q,
+            W,
+            i,
+            W[_at((_RMA + 0), i)],
+            W[_at((_RMA + 1), i)],
+            W[_at((_RMA + 2), i)],
+            W[_at((_RMA + 3), i)],
+        )
+        f0, f1, f2, ua, ka, ra = _acc_held(Q, W, i, vx, vy, om, g0, g1, g2)
+        ma = _margin(Q, W, i, f0, f1, f2)
+        a3, a4, a5 = _project(Q, W, i, f0, f1, f2)
         a0 = vx * c0 - vy * s0
         a1 = vx * s0 + vy * c0
-        g0, g1, g2 = _g(P, i, MB[0, i], MB[1, i], MB[2, i], MB[3, i])
+        g0, g1, g2 = _g(
+            Q,
+            W,
+            i,
+            W[_at((_RMB + 0), i)],
+            W[_at((_RMB + 1), i)],
+            W[_at((_RMB + 2), i)],
+            W[_at((_RMB + 3), i)],
+        )
         bvx = vx + h * a3
         bvy = vy + h * a4
         bom = om + h * a5
         cb, sb = K.rotate_taylor(c0, s0, h * om)
-        f0, f1, f2, ub, kb, _ = _acc_held(P, i, bvx, bvy, bom, g0, g1, g2, SK)
-        b3, b4, b5 = _project(PM, i, f0, f1, f2)
+        f0, f1, f2, ub, kb, _ = _acc_held(Q, W, i, bvx, bvy, bom, g0, g1, g2)
+        b3, b4, b5 = _project(Q, W, i, f0, f1, f2)
         b0 = bvx * cb - bvy * sb
         b1 = bvx * sb + bvy * cb
         cvx = vx + h * b3
         cvy = vy + h * b4
         com = om + h * b5
         cc, sc = K.rotate_taylor(c0, s0, h * bom)
-        f0, f1, f2, uc, kc, _ = _acc_held(P, i, cvx, cvy, com, g0, g1, g2, SK)
-        c3, c4, c5 = _project(PM, i, f0, f1, f2)
+        f0, f1, f2, uc, kc, _ = _acc_held(Q, W, i, cvx, cvy, com, g0, g1, g2)
+        c3, c4, c5 = _project(Q, W, i, f0, f1, f2)
         cx0 = cvx * cc - cvy * sc
         cx1 = cvx * sc + cvy * cc
-        g0, g1, g2 = _g(P, i, MC[0, i], MC[1, i], MC[2, i], MC[3, i])
+        g0, g1, g2 = _g(
+            Q,
+            W,
+            i,
+            W[_at((_RMC + 0), i)],
+            W[_at((_RMC + 1), i)],
+            W[_at((_RMC + 2), i)],
+            W[_at((_RMC + 3), i)],
+        )
         dvx = vx + dt * c3
         dvy = vy + dt * c4
         dom = om + dt * c5
         cd, sd = K.rotate_taylor(c0, s0, dt * com)
-        f0, f1, f2, ud, kd, _ = _acc_held(P, i, dvx, dvy, dom, g0, g1, g2, SK)
-        d3, d4, d5 = _project(PM, i, f0, f1, f2)
+        f0, f1, f2, ud, kd, _ = _acc_held(Q, W, i, dvx, dvy, dom, g0, g1, g2)
+        d3, d4, d5 = _project(Q, W, i, f0, f1, f2)
         e0 = dvx * cd - dvy * sd
         e1 = dvx * sd + dvy * cd
         dpsi = w6 * (om + 2.0 * bom + 2.0 * com + dom)
-        S[0, i] += w6 * (a0 + 2.0 * b0 + 2.0 * cx0 + e0)
-        S[1, i] += w6 * (a1 + 2.0 * b1 + 2.0 * cx1 + e1)
-        S[2, i] += dpsi
-        S[3, i] = vx + w6 * (a3 + 2.0 * b3 + 2.0 * c3 + d3)
-        S[4, i] = vy + w6 * (a4 + 2.0 * b4 + 2.0 * c4 + d4)
-        S[5, i] = om + w6 * (a5 + 2.0 * b5 + 2.0 * c5 + d5)
+        O[_at((_OS + 0), i)] = W[_at((_RS + 0), i)] + w6 * (a0 + 2.0 * b0 + 2.0 * cx0 + e0)
+        O[_at((_OS + 1), i)] = W[_at((_RS + 1), i)] + w6 * (a1 + 2.0 * b1 + 2.0 * cx1 + e1)
+        O[_at((_OS + 2), i)] = W[_at((_RS + 2), i)] + dpsi
+        nvx = vx + w6 * (a3 + 2.0 * b3 + 2.0 * c3 + d3)
+        nvy = vy + w6 * (a4 + 2.0 * b4 + 2.0 * c4 + d4)
+        nom = om + w6 * (a5 + 2.0 * b5 + 2.0 * c5 + d5)
+        O[_at((_OS + 3), i)] = nvx
+        O[_at((_OS + 4), i)] = nvy
+        O[_at((_OS + 5), i)] = nom
         cn, sn = K.rotate_taylor(c0, s0, dpsi)
         r = 1.5 - 0.5 * (cn * cn + sn * sn)
-        C[i] = cn * r
-        Sn[i] = sn * r
+        O[_at(_OC, i)] = cn * r
+        O[_at(_OSN, i)] = sn * r
         # the end: the rolling wheels' speeds and the margin under the end torques (MC)
-        f0, f1, f2, ue, ke, _ = _acc_held(P, i, S[3, i], S[4, i], S[5, i], g0, g1, g2, SK)
-        me = _margin(P, HM, SK, i, f0, f1, f2)
-        turn = max(abs(h * om), abs(h * bom), abs(dt * com), abs(dpsi))
-        slow = min(min(min(ua, ub), min(uc, ud)), ue) <= K.VZERO
-        turned = ka != kb or ka != kc or ka != kd or ka != ke
-        other = ra != MODE[i] or min(ma, me) < 0.0
-        flag[i] = slow or turned or other or turn > MAX_TURN_RAD
+        f0, f1, f2, ue, ke, _ = _acc_held(
+            Q,
+            W,
+            i,
+            nvx,
+            nvy,
+            nom,
+            g0,
+            g1,
+            g2,
+        )
+        me = _margin(Q, W, i, f0, f1, f2)
+        turn = _fmax(_fmax(abs(h * om), abs(h * bom)), _fmax(abs(dt * com), abs(dpsi)))
+        slow = _fmin(_fmin(_fmin(ua, ub), _fmin(uc, ud)), ue) <= K.VZERO
+        turned = (ka != kb) | (ka != kc) | (ka != kd) | (ka != ke)
+        other = (ra != W[_at(_RMODE, i)]) | (_fmin(ma, me) < 0.0)
+        O[_at(_OFLAG, i)] = 1.0 if (slow | turned | other | (turn > MAX_TURN_RAD)) else 0.0
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
@@ -305,20 +488,31 @@ def _torques_block(t, knot_t, knot_m, lo, n, left, M):
 @nb.njit(cache=True, error_model="numpy", nogil=True)
 def _run_block(lo, hi, state0, t0, dt, n_steps, record_every, knot_t, knot_m, params, out, stuck):
     n = hi - lo
-    P = np.ascontiguousarray(params[lo:hi, :VECTOR_FIELDS].T)
-    S = np.ascontiguousarray(state0[lo:hi].T)
-    C = np.cos(S[2])
-    Sn = np.sin(S[2])
-    S0 = np.empty((6, n))
-    MA = np.empty((4, n))
-    MB = np.empty((4, n))
-    MC = np.empty((4, n))
-    flag = np.zeros(n, dtype=np.bool_)
+    W = np.zeros(_ROWS * BLOCK)  # the block's working set (see _RS..)
+    W2 = W.reshape((_ROWS, BLOCK))  # the same memory as rows; views of it below
+    Q = np.zeros(VECTOR_FIELDS * BLOCK)  # the block's parameters, parameter-major
+    P = Q.reshape((VECTOR_FIELDS, BLOCK))
+    S = W2[_RS:_RC]
+    C = W2[_RC]
+    Sn = W2[_RSN]
+    MA = W2[_RMA:_RMB]
+    MB = W2[_RMB:_RMC]
+    MC = W2[_RMC:_RSK]
+    O = np.zeros(_OROWS * BLOCK)  # the step's results (see _OS..)
+    O2 = O.reshape((_OROWS, BLOCK))
+    flag = O2[_OFLAG]
+    SK = W2[_RSK:_RPM]
+    PM = W2[_RPM:_RHM]
+    HM = W2[_RHM:_RMODE]
+    MODE = W2[_RMODE]
+    for i in range(n):
+        for j in range(VECTOR_FIELDS):
+            P[j, i] = params[lo + i, j]
+        for j in range(6):
+            S[j, i] = state0[lo + i, j]
+        C[i] = math.cos(S[2, i])
+        Sn[i] = math.sin(S[2, i])
     held = np.zeros(n, dtype=np.bool_)
-    SK = np.zeros((4, n))
-    PM = np.zeros((9, n))
-    HM = np.zeros((12, n))
-    MODE = np.zeros(n)
     for i in range(n):
         _load_mode(params[lo + i], S, i, SK, PM, HM, MODE)
     s_one = np.empty(6)
@@ -338,16 +532,15 @@ def _run_block(lo, hi, state0, t0, dt, n_steps, record_every, knot_t, knot_m, pa
             _torques_block(t, knot_t, knot_m, lo, n, False, MA)
             _torques_block(t + 0.5 * dt, knot_t, knot_m, lo, n, False, MB)
             _torques_block(t + dt, knot_t, knot_m, lo, n, True, MC)
-        S0[:] = S
         if np.any(MODE != 0.0):  # a vehicle with a wheel at rest: the held modes' loop
-            _vector_step_held(n, dt, P, S, C, Sn, MA, MB, MC, flag, SK, PM, HM, MODE)
+            _vector_step_held(n, dt, Q, W, O)
         else:
-            _vector_step(n, dt, P, S, C, Sn, MA, MB, MC, flag)
+            _vector_step(n, dt, Q, W, O)
         for i in range(n):
             held[i] = False
-            if flag[i]:  # redo with the scalar kernel (events, redundant sets, fast turns)
+            if flag[i] > 0.5:  # redo with the scalar kernel (events, redundant sets, fast turns)
                 for j in range(6):
-                    s_one[j] = S0[j, i]
+                    s_one[j] = S[j, i]
                 held[i] = K.rk4_step_events(
                     s_one, t, dt, knot_t, knot_m, lo + i, params[lo + i], nxt
                 )[1]
@@ -356,6 +549,11 @@ def _run_block(lo, hi, state0, t0, dt, n_steps, record_every, knot_t, knot_m, pa
                 C[i] = math.cos(nxt[2])
                 Sn[i] = math.sin(nxt[2])
                 _load_mode(params[lo + i], S, i, SK, PM, HM, MODE)
+            else:
+                for j in range(6):
+                    S[j, i] = O2[_OS + j, i]
+                C[i] = O2[_OC, i]
+                Sn[i] = O2[_OSN, i]
         count += 1
         if count == record_every:
             count = 0
