@@ -20,8 +20,12 @@ vector loop leaves out it hands back to the scalar :func:`.kernel.rk4_step_event
 
 cos/sin of the heading are carried as state and advanced by the step's rotation (the same
 Taylor series, :func:`.kernel.rotate_taylor`), renormalised every step, so that no
-library call sits in the vector loop. Results agree with the scalar kernel to rounding
-(~1e-12 relative over 10^4 steps; tested), not bitwise.
+library call sits in the vector loop. Results agree with the scalar kernel to rounding,
+not bitwise: ~1e-12 relative over 10^4 steps on the tested cases; up to 2e-7 m/s in twist
+on vehicles that break loose from rest (measured on the benchmark's 1,024-vehicle case, the
+same before and after the loop was vectorised; the stuck flags agree exactly). Where the
+difference enters has not been traced yet (fastmath reassociation near the breakaway
+threshold is the first suspect).
 """
 
 from __future__ import annotations
