@@ -194,8 +194,13 @@ def _code(Q, W, i, vx, vy, om):
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True, fastmath=True)
-def _g(Q, W, i, m0, m1, m2, m3):
-    """B M + a_ext of vehicle i of the block."""
+def _g(Q, W, i, row):
+    """B M + a_ext of vehicle i of the block, M the four torques in rows row .. row + 3 of
+    the working buffer (_RMA, _RMB, _RMC: at t, t + dt/2, t + dt)."""
+    m0 = W[_at(row, i)]
+    m1 = W[_at(row + 1, i)]
+    m2 = W[_at(row + 2, i)]
+    m3 = W[_at(row + 3, i)]
     g0 = (
         Q[_at((K.B0), i)] * m0
         + Q[_at((K.B0 + 1), i)] * m1
@@ -235,27 +240,11 @@ def _vector_step(n, dt, Q, W, O):
         om = W[_at((_RS + 5), i)]
         c0 = W[_at(_RC, i)]
         s0 = W[_at(_RSN, i)]
-        g0, g1, g2 = _g(
-            Q,
-            W,
-            i,
-            W[_at((_RMA + 0), i)],
-            W[_at((_RMA + 1), i)],
-            W[_at((_RMA + 2), i)],
-            W[_at((_RMA + 3), i)],
-        )
+        g0, g1, g2 = _g(Q, W, i, _RMA)
         a3, a4, a5, ua, ka = _acc(Q, W, i, vx, vy, om, g0, g1, g2)
         a0 = vx * c0 - vy * s0
         a1 = vx * s0 + vy * c0
-        g0, g1, g2 = _g(
-            Q,
-            W,
-            i,
-            W[_at((_RMB + 0), i)],
-            W[_at((_RMB + 1), i)],
-            W[_at((_RMB + 2), i)],
-            W[_at((_RMB + 3), i)],
-        )
+        g0, g1, g2 = _g(Q, W, i, _RMB)
         bvx = vx + h * a3
         bvy = vy + h * a4
         bom = om + h * a5
@@ -270,15 +259,7 @@ def _vector_step(n, dt, Q, W, O):
         c3, c4, c5, uc, kc = _acc(Q, W, i, cvx, cvy, com, g0, g1, g2)
         cx0 = cvx * cc - cvy * sc
         cx1 = cvx * sc + cvy * cc
-        g0, g1, g2 = _g(
-            Q,
-            W,
-            i,
-            W[_at((_RMC + 0), i)],
-            W[_at((_RMC + 1), i)],
-            W[_at((_RMC + 2), i)],
-            W[_at((_RMC + 3), i)],
-        )
+        g0, g1, g2 = _g(Q, W, i, _RMC)
         dvx = vx + dt * c3
         dvy = vy + dt * c4
         dom = om + dt * c5
@@ -370,29 +351,13 @@ def _vector_step_held(n, dt, Q, W, O):
         om = W[_at((_RS + 5), i)]
         c0 = W[_at(_RC, i)]
         s0 = W[_at(_RSN, i)]
-        g0, g1, g2 = _g(
-            Q,
-            W,
-            i,
-            W[_at((_RMA + 0), i)],
-            W[_at((_RMA + 1), i)],
-            W[_at((_RMA + 2), i)],
-            W[_at((_RMA + 3), i)],
-        )
+        g0, g1, g2 = _g(Q, W, i, _RMA)
         f0, f1, f2, ua, ka, ra = _acc_held(Q, W, i, vx, vy, om, g0, g1, g2)
         ma = _margin(Q, W, i, f0, f1, f2)
         a3, a4, a5 = _project(Q, W, i, f0, f1, f2)
         a0 = vx * c0 - vy * s0
         a1 = vx * s0 + vy * c0
-        g0, g1, g2 = _g(
-            Q,
-            W,
-            i,
-            W[_at((_RMB + 0), i)],
-            W[_at((_RMB + 1), i)],
-            W[_at((_RMB + 2), i)],
-            W[_at((_RMB + 3), i)],
-        )
+        g0, g1, g2 = _g(Q, W, i, _RMB)
         bvx = vx + h * a3
         bvy = vy + h * a4
         bom = om + h * a5
@@ -409,15 +374,7 @@ def _vector_step_held(n, dt, Q, W, O):
         c3, c4, c5 = _project(Q, W, i, f0, f1, f2)
         cx0 = cvx * cc - cvy * sc
         cx1 = cvx * sc + cvy * cc
-        g0, g1, g2 = _g(
-            Q,
-            W,
-            i,
-            W[_at((_RMC + 0), i)],
-            W[_at((_RMC + 1), i)],
-            W[_at((_RMC + 2), i)],
-            W[_at((_RMC + 3), i)],
-        )
+        g0, g1, g2 = _g(Q, W, i, _RMC)
         dvx = vx + dt * c3
         dvy = vy + dt * c4
         dom = om + dt * c5
