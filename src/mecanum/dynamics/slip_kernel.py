@@ -69,7 +69,7 @@ import math
 import numba as nb
 import numpy as np
 
-from .integrate import announce_compile, call_batch_kernel
+from .integrate import THREADED_MIN_BATCH, announce_compile, call_batch_kernel
 from .kernel import _torques4_side, rotate_small
 from .slip_params import (
     PB,
@@ -729,13 +729,14 @@ def run_slip_batch(
 
     Returns (states (n_rec, N, 10), stuck (n_rec - 1, N, 4) bool), n_rec = n_steps //
     record_every + 1; stuck[r, k, i]: wheel i of vehicle k was held at w = 0 by its
-    breakaway resistance in the step that ended at record r + 1. Serial below 32 vehicles
-    (thread start-up costs more than it saves), threads over vehicles above.
+    breakaway resistance in the step that ended at record r + 1. Serial below
+    :data:`.integrate.THREADED_MIN_BATCH` vehicles (thread start-up costs more than it
+    saves), threads over vehicles above.
     """
     state0 = np.asarray(state0)
     if state0.ndim != 2 or state0.shape[1] != SLIP_STATE_DIM:
         raise ValueError(f"state0 must have shape (N, {SLIP_STATE_DIM}), got {state0.shape}")
-    fn = slip_batch_parallel if state0.shape[0] >= 32 else slip_batch_serial
+    fn = slip_batch_parallel if state0.shape[0] >= THREADED_MIN_BATCH else slip_batch_serial
     announce_compile("slip", fn)
     return call_batch_kernel(
         fn, state0, t0, dt, n_steps, record_every, knot_t, knot_m, params, (4,)
