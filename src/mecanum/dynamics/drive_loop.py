@@ -222,6 +222,35 @@ def _noslip_rates(s, p, rates):
         rates[i] = (p[j] * s[3] + p[j + 1] * s[4] + p[j + 2] * s[5]) / p[R0 + i]
 
 
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+def _step_torques(
+    n, t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat, scale, every_step, n_sub, m,
+    sat, knot_m,
+):  # fmt: skip
+    """The torques m (4,) held over step n (also into the one-knot schedule knot_m) and
+    their clip flags sat (4,): the command is (re)computed at the first step, every step of
+    a torque schedule and every control instant of the PI modes, then clipped by the motor
+    at the step's starting rates (a PI output already was, at these very rates). Returns
+    the twist scale."""
+    if n == 0 or every_step or (c[C_MODE] != MODE_TORQUE and n % n_sub == 0):
+        scale = _control(
+            t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat, scale,
+            n == 0 or cmd_t.shape[0] > 1,
+        )  # fmt: skip
+        fresh = c[C_MODE] != MODE_TORQUE
+    else:
+        fresh = False
+    for i in range(4):
+        if fresh:
+            m[i] = mcmd[i]
+            sat[i] = csat[i]
+        else:
+            m[i], sat[i] = clip_torque(mcmd[i], rates[i], c)
+            sat[i] = sat[i] or csat[i]  # a PI output clipped at its instant stays flagged
+        knot_m[0, 0, i] = m[i]
+    return scale
+
+
 @nb.njit(cache=True, error_model="numpy", nogil=True)
 def drive_loop_noslip(
     s0, dt, n_steps, record_every, p, c, cmd_t, cmd_v, states, stuck, torques, wheel, sample, acc
@@ -256,23 +285,10 @@ def drive_loop_noslip(
     _noslip_rates(s, p, rates)
     for n in range(n_steps):
         t = n * dt
-        if n == 0 or every_step or (c[C_MODE] != MODE_TORQUE and n % n_sub == 0):
-            scale = _control(
-                t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat, scale,
-                n == 0 or cmd_t.shape[0] > 1,
-            )  # fmt: skip
-            # a PI output was clipped at these very rates (a torque command is not)
-            fresh = c[C_MODE] != MODE_TORQUE
-        else:
-            fresh = False
-        for i in range(4):
-            if fresh:
-                m[i] = mcmd[i]
-                sat[i] = csat[i]
-            else:
-                m[i], sat[i] = clip_torque(mcmd[i], rates[i], c)
-                sat[i] = sat[i] or csat[i]  # a PI output clipped at its instant stays flagged
-            knot_m[0, 0, i] = m[i]
+        scale = _step_torques(
+            n, t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat, scale, every_step,
+            n_sub, m, sat, knot_m,
+        )  # fmt: skip
         held = rk4_step_events(s, t, dt, knot_t, knot_m, 0, p, nxt)[1]
         _noslip_rates(nxt, p, rates1)
         for i in range(4):
@@ -326,23 +342,10 @@ def drive_loop_slip(
         t = n * dt
         for i in range(4):
             rates[i] = s[6 + i]
-        if n == 0 or every_step or (c[C_MODE] != MODE_TORQUE and n % n_sub == 0):
-            scale = _control(
-                t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat, scale,
-                n == 0 or cmd_t.shape[0] > 1,
-            )  # fmt: skip
-            # a PI output was clipped at these very rates (a torque command is not)
-            fresh = c[C_MODE] != MODE_TORQUE
-        else:
-            fresh = False
-        for i in range(4):
-            if fresh:
-                m[i] = mcmd[i]
-                sat[i] = csat[i]
-            else:
-                m[i], sat[i] = clip_torque(mcmd[i], rates[i], c)
-                sat[i] = sat[i] or csat[i]  # a PI output clipped at its instant stays flagged
-            knot_m[0, 0, i] = m[i]
+        scale = _step_torques(
+            n, t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat, scale, every_step,
+            n_sub, m, sat, knot_m,
+        )  # fmt: skip
         slip_step(s, t, dt, knot_t, knot_m, 0, p, nxt, held4, ws)
         for i in range(4):
             rates1[i] = nxt[6 + i]
