@@ -185,12 +185,12 @@ def _drive_command(sc, method: str):
 
 
 def _write_drive_csv(path: Path, record) -> None:
-    """drive.csv: commanded vs actual wheel speeds, clips, current, power, energy, SOC."""
-    import pandas as pd
+    """drive.csv: commanded vs actual wheel speeds, clips, current, power, energy, SOC
+    (the trajectory writer's format, :mod:`mecanum.tablefile`)."""
+    from ..io import atomic_write_bytes
+    from ..tablefile import csv_bytes
 
-    from ..io import atomic_write_text
-
-    atomic_write_text(path, pd.DataFrame(record.to_columns()).to_csv(index=False))
+    atomic_write_bytes(path, csv_bytes(record.to_columns()))
 
 
 def _print_summary(summary: dict, out: Path, plots: bool, parquet: bool) -> None:
