@@ -23,8 +23,24 @@ from .noslip import no_slip_model
 
 def mass_matrix(vehicle: Vehicle) -> np.ndarray:
     """Generalised inertia diag(m, m, I_C) + J^T diag(J1) J [kg, kg, kg m^2] (docs/design.md 3;
-    computed by :func:`form_many`, the one place the exact model's matrices are formed)."""
-    return form_many([vehicle]).mass_matrix[0]
+    by :func:`_mass_matrices`, the one place the exact model's inertia is formed)."""
+    return _mass_matrices([vehicle])[3][0]
+
+
+def _mass_matrices(vehicles: list[Vehicle]) -> tuple[np.ndarray, ...]:
+    """(J (N, 4, 3), J^T (N, 3, 4), m (N,), M (N, 3, 3)) of N vehicles, vectorised: J by
+    :func:`mecanum.kinematics.jacobians`, M = diag(m, m, I_C) + J^T diag(J1) J."""
+    j = jacobians(vehicles)
+    j1 = np.array([v.spin_inertias_kgm2 for v in vehicles], dtype=float)
+    m = np.array([v.mass_kg for v in vehicles], dtype=float)
+    i_c = np.array([v.yaw_inertia_kgm2 for v in vehicles], dtype=float)
+    jt = np.ascontiguousarray(np.swapaxes(j, 1, 2))
+    mm = np.zeros((len(vehicles), 3, 3))
+    mm[:, 0, 0] = m
+    mm[:, 1, 1] = m
+    mm[:, 2, 2] = i_c
+    mm += jt @ (j1[:, :, None] * j)
+    return j, jt, m, mm
 
 
 def form(vehicle: Vehicle, external_force_body: np.ndarray | None = None) -> ModelForm:
@@ -51,20 +67,10 @@ def form(vehicle: Vehicle, external_force_body: np.ndarray | None = None) -> Mod
 def form_many(vehicles: list[Vehicle], external_force_body: np.ndarray | None = None) -> ModelForm:
     """:func:`form` of N vehicles at once, as one :class:`ModelForm` whose arrays carry a
     leading axis N (B (N, 3, 4), ...); ``external_force_body`` (N, 3) or None. Vectorised
-    over the vehicles (the batch set-up of :func:`mecanum.simulate_batch`): J by
-    :func:`mecanum.kinematics.jacobians`, M = diag(m, m, I_C) + J^T diag(J1) J,
-    B = M^-1 J^T, c = m M^-1 e_x, m M^-1 e_y, a_ext = M^-1 F_ext."""
+    over the vehicles (the batch set-up of :func:`mecanum.simulate_batch`): J and M by
+    :func:`_mass_matrices`, B = M^-1 J^T, c = m M^-1 e_x, m M^-1 e_y, a_ext = M^-1 F_ext."""
     n = len(vehicles)
-    j = jacobians(vehicles)  # (N, 4, 3)
-    j1 = np.array([v.spin_inertias_kgm2 for v in vehicles], dtype=float)
-    m = np.array([v.mass_kg for v in vehicles], dtype=float)
-    i_c = np.array([v.yaw_inertia_kgm2 for v in vehicles], dtype=float)
-    jt = np.ascontiguousarray(np.swapaxes(j, 1, 2))  # (N, 3, 4)
-    mm = np.zeros((n, 3, 3))
-    mm[:, 0, 0] = m
-    mm[:, 1, 1] = m
-    mm[:, 2, 2] = i_c
-    mm += jt @ (j1[:, :, None] * j)
+    j, jt, m, mm = _mass_matrices(vehicles)
     minv = np.linalg.inv(mm)
     b = minv @ jt
     f_ext = np.zeros((n, 3)) if external_force_body is None else np.asarray(external_force_body)
@@ -80,21 +86,23 @@ def form_many(vehicles: list[Vehicle], external_force_body: np.ndarray | None = 
     )
 
 
-def _form_no_options(
-    vehicle: Vehicle, external_force_body: np.ndarray | None = None, **options
-) -> ModelForm:
+def _refuse_options(options: dict) -> None:
     if options:
         key = sorted(options)[0]
         raise UserInputError(key, options[key], "no option with model = 'exact'")
+
+
+def _form_no_options(
+    vehicle: Vehicle, external_force_body: np.ndarray | None = None, **options
+) -> ModelForm:
+    _refuse_options(options)
     return form(vehicle, external_force_body)
 
 
 def _form_many_no_options(
     vehicles: list[Vehicle], external_force_body: np.ndarray | None = None, **options
 ) -> ModelForm:
-    if options:
-        key = sorted(options)[0]
-        raise UserInputError(key, options[key], "no option with model = 'exact'")
+    _refuse_options(options)
     return form_many(vehicles, external_force_body)
 
 
