@@ -204,6 +204,21 @@ def test_energy_balance_of_the_drive_train() -> None:
     assert rec.mechanical_work_J == pytest.approx(ke[-1] - ke[0] + dissipated, rel=1e-7)
 
 
+@pytest.mark.parametrize("model", ["exact", "slip"])
+def test_sparse_records_are_the_dense_records_decimated(model) -> None:
+    """The loop accounts the energies itself when it records every k-th step, the run
+    derives them from the samples when it records every step: the same numbers."""
+    cmd = DriveCommand.constant("twist", [0.4, 0.2, 0.3], motor=GEAR_MOTOR)
+    kw = dict(model=model, check_validity=False)
+    dense = simulate_drive(MIXED, CONCRETE, cmd, 1.0, 1e-3, **kw)
+    sparse = simulate_drive(MIXED, CONCRETE, cmd, 1.0, 1e-3, record_every=4, **kw)
+    a, b = dense.meta["drive"], sparse.meta["drive"]
+    np.testing.assert_array_equal(sparse.states, dense.states[::4])
+    np.testing.assert_array_equal(b.energies_J, a.energies_J)
+    for name in ("command", "rates", "saturated", "current_A", "electrical_energy", "scale"):
+        np.testing.assert_array_equal(getattr(b, name), getattr(a, name)[::4], err_msg=name)
+
+
 def test_torque_mode_with_a_motor_that_never_binds_is_the_plain_run() -> None:
     big = Motor.from_stall(stall_torque_Nm=5.0, no_load_speed_rad_s=500.0, voltage_V=24.0)
     m = [0.1, 0.12, 0.08, 0.1]

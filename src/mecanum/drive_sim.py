@@ -332,7 +332,7 @@ def simulate_drive(
         raise UserInputError(
             "model", model, "a model of the no-slip family or 'slip' for a drive train"
         )
-    states, stuck, torques, wheel, sample, energies = DL.run_drive_loop(
+    out = DL.run_drive_loop(
         slip,
         s0,
         dt_s,
@@ -344,27 +344,28 @@ def simulate_drive(
         values,
     )
     t = np.arange(n_steps // record_every + 1) * dt_s * record_every
-    scales = sample[:, DL.S_SCALE]
-    if np.any(scales < 1.0):
+    scales = out["scale"]
+    smallest = float(np.min(scales))
+    if smallest < 1.0:
         first = float(t[np.argmax(scales < 1.0)])
         notes.append(
-            f"twist beyond what the wheels reach: scaled to {np.min(scales):.3g} of the "
+            f"twist beyond what the wheels reach: scaled to {smallest:.3g} of the "
             f"command from t = {first:g} s (direction kept)"
         )
     meta = {"slope_angle_rad": slope_angle_rad, **model_options}
     traj = build_trajectory(
-        t, states, torques, stuck, prep.params, veh, surface, model, dt_s, "rk4", meta
-    )
-    rates = wheel[:, :, DL.W_RATE]
+        t, out["states"], out["torques"], out["stuck"], prep.params, veh, surface, model, dt_s,
+        "rk4", meta,
+    )  # fmt: skip
     traj.meta["drive"] = DriveRecord(
         mode=c.mode,
         t=t,
-        command=wheel[:, :, DL.W_CMD],
-        rates=np.asarray(rates),
-        saturated=wheel[:, :, DL.W_SAT] > 0.5,
-        current_A=wheel[:, :, DL.W_CURRENT],
-        electrical_energy=sample[:, DL.S_E_ELEC],
-        energies_J=energies,
+        command=out["command"],
+        rates=out["rates"],
+        saturated=out["saturated"],
+        current_A=out["current"],
+        electrical_energy=out["electrical_energy"],
+        energies_J=out["energies"],
         scale=scales,
         motor=c.motor,
         notes=notes,

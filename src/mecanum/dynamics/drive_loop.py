@@ -64,16 +64,6 @@ C_GEAR = 32
 C_ETA = 33
 CONTROL_SIZE = 34
 
-# ---- recorded per-wheel quantities (n_rec, 4, N_WHEEL_OUT) ------------------------------
-W_CMD = 0  # commanded wheel speed [rad/s] (NaN in torque mode)
-W_SAT = 1  # 1.0 if the motor limit clipped the wheel in the step that ended here
-W_CURRENT = 2  # motor current of that step [A]
-W_RATE = 3  # wheel rate at the sample [rad/s]
-N_WHEEL_OUT = 4
-# ---- recorded per-sample scalars (n_rec, N_SAMPLE_OUT) -----------------------------------
-S_SCALE = 0  # twist scale (1: as commanded)
-S_E_ELEC = 1  # cumulative electrical energy of the four wheels [J]
-N_SAMPLE_OUT = 2
 # ---- energies per wheel at the end of the run (4, 4) -------------------------------------
 E_ELEC = 0  # electrical energy [J]
 E_MECH = 1  # mechanical work at the wheel [J]
@@ -185,34 +175,51 @@ def _pi(dt, rates, integral, c, mcmd, wcmd, csat, scale):
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
-def _account(m, w0, w1, dt, c, acc, i):
-    """Add one step's energies of wheel i to acc (4 x 4: elec, mech, copper, gear)."""
+def _step_energy(m, w0, w1, dt, c):
+    """One step's current [A] and energies [J] of one wheel (module docstring): returns
+    (current, electrical, mechanical, copper, gear); without a motor only the mechanical
+    work is not zero."""
     dphi = 0.5 * dt * (w0 + w1)
     mech = m * dphi
-    acc[i, 1] += mech
-    cur = 0.0
-    if c[C_MOTOR] > 0.5:
-        cur = _current(m, w0, c)
-        g = c[C_GEAR]
-        cu = c[C_RES] * cur * cur * dt
-        acc[i, 0] += cu + c[C_KE] * g * cur * dphi
-        acc[i, 2] += cu
-        acc[i, 3] += c[C_KT] * cur * g * dphi - mech
+    if c[C_MOTOR] < 0.5:
+        return 0.0, 0.0, mech, 0.0, 0.0
+    cur = _current(m, w0, c)
+    g = c[C_GEAR]
+    cu = c[C_RES] * cur * cur * dt
+    return cur, cu + c[C_KE] * g * cur * dphi, mech, cu, c[C_KT] * cur * g * dphi - mech
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+def _account(m, w0, w1, dt, c, acc, i):
+    """Add one step's energies of wheel i to acc (4 x 4: E_* columns); returns its
+    current [A]."""
+    cur, elec, mech, cu, gear = _step_energy(m, w0, w1, dt, c)
+    acc[i, E_ELEC] += elec
+    acc[i, E_MECH] += mech
+    acc[i, E_CU] += cu
+    acc[i, E_GEAR] += gear
     return cur
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
-def _record(rec, m, w1, cur, sat, wcmd, scale, acc, torques, wheel, sample):
-    e = 0.0
+def _record(rec, m, sat, wcmd, scale, torques, saturated, command, scales):
+    """The drive signals the loop itself records at sample rec (the rest: :func:`derive`)."""
     for i in range(4):
         torques[rec, i] = m[i]
-        wheel[rec, i, W_CMD] = wcmd[i]
-        wheel[rec, i, W_SAT] = 1.0 if sat[i] else 0.0
-        wheel[rec, i, W_CURRENT] = cur[i]
-        wheel[rec, i, W_RATE] = w1[i]
-        e += acc[i, 0]
-    sample[rec, S_SCALE] = scale
-    sample[rec, S_E_ELEC] = e
+        saturated[rec, i] = sat[i]
+        command[rec, i] = wcmd[i]
+    scales[rec] = scale
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+def _record_energy(rec, cur, acc, current, e_elec):
+    """Current and cumulative electrical energy at sample rec (runs that record sparser
+    than every step account in the loop; see :func:`derive`)."""
+    e = 0.0
+    for i in range(4):
+        current[rec, i] = cur[i]
+        e += acc[i, E_ELEC]
+    e_elec[rec] = e
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
@@ -230,42 +237,53 @@ def _step_torques(
     """The torques m (4,) held over step n (also into the one-knot schedule knot_m) and
     their clip flags sat (4,): the command is (re)computed at the first step, every step of
     a torque schedule and every control instant of the PI modes, then clipped by the motor
-    at the step's starting rates (a PI output already was, at these very rates). Returns
-    the twist scale."""
-    if n == 0 or every_step or (c[C_MODE] != MODE_TORQUE and n % n_sub == 0):
+    at the step's starting rates (a PI output already was, at these very rates). Without a
+    motor a command held from an earlier step is left as it is (the clip would not change
+    it). Returns the twist scale."""
+    pi = c[C_MODE] != MODE_TORQUE
+    fresh = n == 0 or every_step or (pi and n % n_sub == 0)
+    if fresh:
         scale = _control(
             t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat, scale,
             n == 0 or cmd_t.shape[0] > 1,
         )  # fmt: skip
-        fresh = c[C_MODE] != MODE_TORQUE
-    else:
-        fresh = False
-    for i in range(4):
-        if fresh:
+    if fresh and pi:
+        for i in range(4):
             m[i] = mcmd[i]
             sat[i] = csat[i]
-        else:
+            knot_m[0, 0, i] = m[i]
+    elif c[C_MOTOR] > 0.5:
+        for i in range(4):
             m[i], sat[i] = clip_torque(mcmd[i], rates[i], c)
             sat[i] = sat[i] or csat[i]  # a PI output clipped at its instant stays flagged
-        knot_m[0, 0, i] = m[i]
+            knot_m[0, 0, i] = m[i]
+    elif fresh:
+        for i in range(4):
+            m[i] = mcmd[i]
+            sat[i] = csat[i]
+            knot_m[0, 0, i] = m[i]
     return scale
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
 def drive_loop_noslip(
-    s0, dt, n_steps, record_every, p, c, cmd_t, cmd_v, states, stuck, torques, wheel, sample, acc
-):
+    s0, dt, n_steps, record_every, p, c, cmd_t, cmd_v, states, stuck, torques, saturated,
+    command, scales, current, e_elec, acc,
+):  # fmt: skip
     """Run a no-slip model (state 6) under the drive train for n_steps steps of dt from s0;
     records every ``record_every`` steps into states (n_rec, 6), stuck (n_rec,), torques
-    (n_rec, 4) [N m], wheel (n_rec, 4, N_WHEEL_OUT) and sample (n_rec, N_SAMPLE_OUT), and
-    adds the run's energies per wheel to acc (4, 4; E_* columns) (module docstring).
-    Record 0 holds the initial state with the first step's torques."""
+    (n_rec, 4) [N m], saturated (n_rec, 4), command (n_rec, 4) [rad/s] and scales (n_rec,).
+    Record 0 holds the initial state with the first step's torques. With ``record_every``
+    > 1 the loop also accounts the energy of every step (acc (4, 4), E_* columns) and
+    records current (n_rec, 4) [A] and e_elec (n_rec,) [J]; with 1 :func:`derive` does it
+    after the run from the samples (the same arithmetic in the same order: the same
+    numbers, and the loop keeps to what the next step needs)."""
     s = s0.copy()
     nxt = np.empty(6)
     knot_t = np.zeros(1)
     knot_m = np.zeros((1, 1, 4))
-    rates = np.empty(4)
-    rates1 = np.empty(4)
+    rates = np.zeros(4)
+    rates1 = np.zeros(4)
     integral = np.zeros(4)
     mcmd = np.zeros(4)
     wcmd = np.zeros(4)
@@ -282,7 +300,11 @@ def drive_loop_noslip(
     count = 0
     # a constant torque command is evaluated once (the schedule is held outside its knot)
     every_step = c[C_MODE] == MODE_TORQUE and cmd_t.shape[0] > 1
-    _noslip_rates(s, p, rates)
+    account = record_every > 1
+    # the wheel rates at a step's start: for the motor's clip, the PI loops, the energies
+    need_rates = account or c[C_MOTOR] > 0.5 or c[C_MODE] != MODE_TORQUE
+    if need_rates:
+        _noslip_rates(s, p, rates)
     for n in range(n_steps):
         t = n * dt
         scale = _step_torques(
@@ -290,29 +312,36 @@ def drive_loop_noslip(
             n_sub, m, sat, knot_m,
         )  # fmt: skip
         held = rk4_step_events(s, t, dt, knot_t, knot_m, 0, p, nxt)[1]
-        _noslip_rates(nxt, p, rates1)
-        for i in range(4):
-            cur[i] = _account(m[i], rates[i], rates1[i], dt, c, acc, i)
         if n == 0:
-            _record(0, m, rates, cur, sat, wcmd, scale, acc, torques, wheel, sample)
+            _record(0, m, sat, wcmd, scale, torques, saturated, command, scales)
+        if account:
+            _noslip_rates(nxt, p, rates1)
+            for i in range(4):
+                cur[i] = _account(m[i], rates[i], rates1[i], dt, c, acc, i)
+                rates[i] = rates1[i]  # the next step starts where this one ended
+            if n == 0:
+                _record_energy(0, cur, acc, current, e_elec)
+        elif need_rates:
+            _noslip_rates(nxt, p, rates)
         for j in range(6):
             s[j] = nxt[j]
-        for i in range(4):
-            rates[i] = rates1[i]  # the next step starts where this one ended
         count += 1
         if count == record_every:
             count = 0
             for j in range(6):
                 states[rec, j] = s[j]
             stuck[rec] = held
-            _record(rec, m, rates1, cur, sat, wcmd, scale, acc, torques, wheel, sample)
+            _record(rec, m, sat, wcmd, scale, torques, saturated, command, scales)
+            if account:
+                _record_energy(rec, cur, acc, current, e_elec)
             rec += 1
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
 def drive_loop_slip(
-    s0, dt, n_steps, record_every, p, c, cmd_t, cmd_v, states, stuck, torques, wheel, sample, acc
-):
+    s0, dt, n_steps, record_every, p, c, cmd_t, cmd_v, states, stuck, torques, saturated,
+    command, scales, current, e_elec, acc,
+):  # fmt: skip
     """As :func:`drive_loop_noslip` for the model ``slip`` (state 10: the wheel rates are
     states; stuck: all four wheels held at zero rate in the step)."""
     s = s0.copy()
@@ -322,7 +351,6 @@ def drive_loop_slip(
     knot_t = np.zeros(1)
     knot_m = np.zeros((1, 1, 4))
     rates = np.empty(4)
-    rates1 = np.empty(4)
     integral = np.zeros(4)
     mcmd = np.zeros(4)
     wcmd = np.zeros(4)
@@ -338,6 +366,7 @@ def drive_loop_slip(
     rec = 1
     count = 0
     every_step = c[C_MODE] == MODE_TORQUE and cmd_t.shape[0] > 1
+    account = record_every > 1
     for n in range(n_steps):
         t = n * dt
         for i in range(4):
@@ -347,11 +376,13 @@ def drive_loop_slip(
             n_sub, m, sat, knot_m,
         )  # fmt: skip
         slip_step(s, t, dt, knot_t, knot_m, 0, p, nxt, held4, ws)
-        for i in range(4):
-            rates1[i] = nxt[6 + i]
-            cur[i] = _account(m[i], rates[i], rates1[i], dt, c, acc, i)
         if n == 0:
-            _record(0, m, rates, cur, sat, wcmd, scale, acc, torques, wheel, sample)
+            _record(0, m, sat, wcmd, scale, torques, saturated, command, scales)
+        if account:
+            for i in range(4):
+                cur[i] = _account(m[i], rates[i], nxt[6 + i], dt, c, acc, i)
+            if n == 0:
+                _record_energy(0, cur, acc, current, e_elec)
         for j in range(10):
             s[j] = nxt[j]
         count += 1
@@ -360,8 +391,63 @@ def drive_loop_slip(
             for j in range(10):
                 states[rec, j] = s[j]
             stuck[rec] = held4[0] and held4[1] and held4[2] and held4[3]
-            _record(rec, m, rates1, cur, sat, wcmd, scale, acc, torques, wheel, sample)
+            _record(rec, m, sat, wcmd, scale, torques, saturated, command, scales)
+            if account:
+                _record_energy(rec, cur, acc, current, e_elec)
             rec += 1
+
+
+@nb.njit(cache=True, error_model="numpy", nogil=True)
+def derive(states, torques, record_every, dt, p, c, rates, current, e_elec, acc):
+    """The drive signals that are functions of the recorded samples, after the run: the
+    wheel rates (n_rec, 4) [rad/s] at the samples (no-slip: JR nu / R from the twist; slip:
+    the rate states) and, with ``record_every`` 1, the energies of every step (from the
+    rates at its two ends and its torque, the torque of the sample that ends it) into acc,
+    the current (n_rec, 4) [A] and the cumulative electrical energy e_elec (n_rec,) [J]
+    (sample 0 holds the first step's, as the loop records its torques)."""
+    n_rec = states.shape[0]
+    slip = states.shape[1] > 6
+    # indexed, not through row views (a view per row costs a reference count update)
+    for k in range(n_rec):
+        for i in range(4):
+            if slip:
+                rates[k, i] = states[k, 6 + i]
+            else:
+                j = JR0 + 3 * i
+                rates[k, i] = (
+                    p[j] * states[k, 3] + p[j + 1] * states[k, 4] + p[j + 2] * states[k, 5]
+                ) / p[R0 + i]
+    if record_every != 1:
+        return
+    # wheel by wheel with the sums in registers (through acc, every row waited for the
+    # last row's stores); the same additions in the same order as the loop's _account
+    cum = np.empty((n_rec, 4))  # cumulative electrical energy per wheel
+    for i in range(4):
+        e_el = 0.0
+        e_me = 0.0
+        e_cu = 0.0
+        e_ge = 0.0
+        for k in range(1, n_rec):
+            cur, elec, mech, cu, gear = _step_energy(
+                torques[k, i], rates[k - 1, i], rates[k, i], dt, c
+            )
+            current[k, i] = cur
+            e_el += elec
+            e_me += mech
+            e_cu += cu
+            e_ge += gear
+            cum[k, i] = e_el
+        current[0, i] = current[1, i]
+        acc[i, E_ELEC] += e_el
+        acc[i, E_MECH] += e_me
+        acc[i, E_CU] += e_cu
+        acc[i, E_GEAR] += e_ge
+    for k in range(1, n_rec):
+        e = 0.0
+        for i in range(4):
+            e += cum[k, i]
+        e_elec[k] = e
+    e_elec[0] = e_elec[1]
 
 
 def control_row(
@@ -411,34 +497,61 @@ def run_drive_loop(
     control: np.ndarray,
     cmd_t: np.ndarray,
     cmd_v: np.ndarray,
-) -> tuple[np.ndarray, ...]:
-    """Allocate the records and run the compiled loop of one vehicle. ``cmd_v`` (K, 4):
-    torques [N m], wheel speeds [rad/s] or twists (vx, vy, omega, 0) at the knot times
-    ``cmd_t`` (K,) [s], piecewise linear, held outside. Returns (states, stuck, torques,
-    wheel, sample, energies) as recorded (see :func:`drive_loop_noslip`)."""
+) -> dict[str, np.ndarray]:
+    """Allocate the records, run the compiled loop of one vehicle and derive the signals
+    that follow from its samples. ``cmd_v`` (K, 4): torques [N m], wheel speeds [rad/s] or
+    twists (vx, vy, omega, 0) at the knot times ``cmd_t`` (K,) [s], piecewise linear, held
+    outside. Returns the arrays by name: states, stuck, torques, saturated, command,
+    scale, rates, current, electrical_energy (per sample, see :func:`drive_loop_noslip`,
+    :func:`derive`) and energies (4, 4; E_* columns)."""
     n_rec = n_steps // record_every + 1
     dim = s0.shape[0]
-    states = np.empty((n_rec, dim))
-    stuck = np.zeros(n_rec, dtype=np.bool_)
-    torques = np.empty((n_rec, 4))
-    wheel = np.empty((n_rec, 4, N_WHEEL_OUT))
-    sample = np.empty((n_rec, N_SAMPLE_OUT))
-    acc = np.zeros((4, 4))
+    out = {
+        "states": np.empty((n_rec, dim)),
+        "stuck": np.zeros(n_rec, dtype=np.bool_),
+        "torques": np.empty((n_rec, 4)),
+        "saturated": np.empty((n_rec, 4), dtype=np.bool_),
+        "command": np.empty((n_rec, 4)),
+        "scale": np.empty(n_rec),
+        "rates": np.empty((n_rec, 4)),
+        "current": np.empty((n_rec, 4)),
+        "electrical_energy": np.empty(n_rec),
+        "energies": np.zeros((4, 4)),
+    }
+    params = np.ascontiguousarray(params, dtype=np.float64)
+    control = np.ascontiguousarray(control, dtype=np.float64)
+    dt = float(dt)
+    record_every = int(record_every)
     fn = drive_loop_slip if slip else drive_loop_noslip
     fn(
         np.ascontiguousarray(s0, dtype=np.float64),
-        float(dt),
+        dt,
         int(n_steps),
-        int(record_every),
-        np.ascontiguousarray(params, dtype=np.float64),
-        np.ascontiguousarray(control, dtype=np.float64),
+        record_every,
+        params,
+        control,
         np.ascontiguousarray(cmd_t, dtype=np.float64),
         np.ascontiguousarray(np.asarray(cmd_v, dtype=np.float64).reshape(1, -1, 4)),
-        states,
-        stuck,
-        torques,
-        wheel,
-        sample,
-        acc,
+        out["states"],
+        out["stuck"],
+        out["torques"],
+        out["saturated"],
+        out["command"],
+        out["scale"],
+        out["current"],
+        out["electrical_energy"],
+        out["energies"],
     )
-    return states, stuck, torques, wheel, sample, acc
+    derive(
+        out["states"],
+        out["torques"],
+        record_every,
+        dt,
+        params,
+        control,
+        out["rates"],
+        out["current"],
+        out["electrical_energy"],
+        out["energies"],
+    )
+    return out
