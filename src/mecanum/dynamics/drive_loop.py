@@ -239,7 +239,10 @@ def _step_torques(
     a torque schedule and every control instant of the PI modes, then clipped by the motor
     at the step's starting rates (a PI output already was, at these very rates). Without a
     motor a command held from an earlier step is left as it is (the clip would not change
-    it). Returns the twist scale."""
+    it). The loops call it only in the steps where it can change the torques, with flags
+    formed before the loop (measured: the test inside it, every step, cost a constant
+    torque run without a motor ~50 ns per step, a quarter of the model step). Returns the
+    twist scale."""
     pi = c[C_MODE] != MODE_TORQUE
     fresh = n == 0 or every_step or (pi and n % n_sub == 0)
     if fresh:
@@ -301,16 +304,19 @@ def drive_loop_noslip(
     # a constant torque command is evaluated once (the schedule is held outside its knot)
     every_step = c[C_MODE] == MODE_TORQUE and cmd_t.shape[0] > 1
     account = record_every > 1
+    motor = c[C_MOTOR] > 0.5
+    pi = c[C_MODE] != MODE_TORQUE
     # the wheel rates at a step's start: for the motor's clip, the PI loops, the energies
-    need_rates = account or c[C_MOTOR] > 0.5 or c[C_MODE] != MODE_TORQUE
+    need_rates = account or motor or pi
     if need_rates:
         _noslip_rates(s, p, rates)
     for n in range(n_steps):
         t = n * dt
-        scale = _step_torques(
-            n, t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat, scale, every_step,
-            n_sub, m, sat, knot_m,
-        )  # fmt: skip
+        if n == 0 or every_step or motor or (pi and n % n_sub == 0):
+            scale = _step_torques(
+                n, t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat, scale,
+                every_step, n_sub, m, sat, knot_m,
+            )  # fmt: skip
         held = rk4_step_events(s, t, dt, knot_t, knot_m, 0, p, nxt)[1]
         if n == 0:
             _record(0, m, sat, wcmd, scale, torques, saturated, command, scales)
@@ -367,14 +373,17 @@ def drive_loop_slip(
     count = 0
     every_step = c[C_MODE] == MODE_TORQUE and cmd_t.shape[0] > 1
     account = record_every > 1
+    motor = c[C_MOTOR] > 0.5
+    pi = c[C_MODE] != MODE_TORQUE
     for n in range(n_steps):
         t = n * dt
         for i in range(4):
             rates[i] = s[6 + i]
-        scale = _step_torques(
-            n, t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat, scale, every_step,
-            n_sub, m, sat, knot_m,
-        )  # fmt: skip
+        if n == 0 or every_step or motor or (pi and n % n_sub == 0):
+            scale = _step_torques(
+                n, t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat, scale,
+                every_step, n_sub, m, sat, knot_m,
+            )  # fmt: skip
         slip_step(s, t, dt, knot_t, knot_m, 0, p, nxt, held4, ws)
         if n == 0:
             _record(0, m, sat, wcmd, scale, torques, saturated, command, scales)
