@@ -533,7 +533,8 @@ def project_sequence(table, closed, xs, ys, window, out):
     than its radius of curvature."""
     nseg = table.shape[0] - 1
     h = table[nseg, 5] / nseg
-    idx = -1
+    # int64, not the literal -1 (typed Literal[int](-1), a second compiled project())
+    idx = np.int64(-1)
     for k in range(xs.shape[0]):
         w = window
         if k > 0:

@@ -9,7 +9,7 @@ import numba as nb
 import numpy as np
 
 from ..control import trajectories as tr
-from ..control.fuzzy_kernel import evaluate_compiled
+from ..control.fuzzy_kernel import evaluate_flat
 from ..control.pid import pid_law
 from ..dynamics import kernel as K
 from .spec import (
@@ -73,7 +73,9 @@ def control_step(
     if kind == 0:
         xin[0] = cp[CP_GE] * e
         xin[1] = cp[CP_GDE] * de
-        evaluate_compiled(fa, xin, fout, counts, fws)
+        # evaluate_flat, not the evaluate_compiled wrapper: the same inference without one
+        # more compiled function (and one more copy of its machine code) at cold start
+        evaluate_flat(fa.f, fa.i, xin, fout, counts, fws)
         for i in range(4):
             m[i] = cp[CP_GU] * fout[i]
         if cp[CP_FKI] != 0.0:  # k_i = 0: the paper's law, bit for bit
@@ -161,8 +163,15 @@ def run_compiled(
     ws = K.workspace()
     knot_t = np.zeros(1)
     knot_m = np.zeros((1, 1, 4))
+    # the knot row as an int64 variable, not the literal 0: a literal would be typed
+    # Literal[int](0) and compile a second copy of the whole RK4/event kernel beside the
+    # int64 one the batch runs already compiled (seconds of cold start for nothing)
+    k0 = np.int64(0)
     m = np.empty(4)
-    states[0, :] = s
+    # element loops, not slice assignments (states[0, :] = s): a slice assignment compiles
+    # numba's shape-mismatch error path with its string formatting (seconds, cold)
+    for i in range(6):
+        states[0, i] = s[i]
     stuck[0] = False
     step = 0
     while step < n_steps:
@@ -186,15 +195,19 @@ def run_compiled(
         for i in range(4):
             knot_m[0, 0, i] = m[i]
         if step == 0:
-            torques[0, :] = m
+            for i in range(4):
+                torques[0, i] = m[i]
         steps = min(n_sub, n_steps - step)
         for j in range(steps):
-            held = K.rk4_step(s, (step + j) * dt, dt, knot_t, knot_m, 0, p, nxt, ws)
-            s[:] = nxt
+            held = K.rk4_step(s, (step + j) * dt, dt, knot_t, knot_m, k0, p, nxt, ws)
+            for i in range(6):
+                s[i] = nxt[i]
             g = step + j + 1
             if g % record_every == 0:
                 r = g // record_every
-                states[r, :] = s
-                torques[r, :] = m
+                for i in range(6):
+                    states[r, i] = s[i]
+                for i in range(4):
+                    torques[r, i] = m[i]
                 stuck[r] = held
         step += steps
