@@ -286,6 +286,7 @@ def reproduce(
         run_tracking,
         write_tracking_outputs,
     )
+    from . import precompile
     from .errata import run_errata
     from .roller_angle import run_roller_angle_study
 
@@ -322,7 +323,13 @@ def reproduce(
 
         return _T()
 
-    with staged_output_dir(out) as stage:
+    # a cold cache: the controller and tracking kernels compile in a second process
+    # meanwhile (precompile; the results do not depend on it)
+    tracking_toml = data_file("track_sinusoid.toml")
+    with (
+        precompile.start("tracking", tracking_toml) as background,
+        staged_output_dir(out) as stage,
+    ):
         # ---- Table 1 and the vehicle ---------------------------------------------------
         with timed("Table 1: vehicle"):
             t1 = table1(vehicle)
@@ -507,7 +514,8 @@ def reproduce(
 
         # ---- Figs. 9-13: controller and tracking -----------------------------------------
         with timed("Figs. 9-13: fuzzy controller and tracking"):
-            sc = load_tracking_scenario(data_file("track_sinusoid.toml"))
+            background.wait()  # its kernels are in the cache now (or it was ended)
+            sc = load_tracking_scenario(tracking_toml)
             update: dict[str, Any] = {}
             if setting.tracking_duration_s:
                 update["duration_s"] = setting.tracking_duration_s

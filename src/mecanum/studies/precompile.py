@@ -1,0 +1,156 @@
+"""Background compilation for `mecanum reproduce`: a second process compiles the numba
+functions of the report's controller and tracking section (Figs. 9-13) into numba's
+on-disk cache while the first sections run.
+
+With a cold cache most of a reproduce run is numba compiling, one function after the
+other on one core. The fuzzy inference, the tracking law and the path projection
+(:data:`TRACKING_KERNELS`) share no compiled function with the dynamics kernels that the
+sections before them compile, so a child process (``python -m mecanum.studies.precompile
+tracking SCENARIO``) compiles them meanwhile on the other core; the run waits for it
+(:meth:`Precompile.wait`) when it reaches them and loads them from the cache.
+
+Why the numbers cannot change, and what can go wrong:
+
+* the child compiles the same functions from the same sources (the parent's package
+  directory first on its path) for the same argument types, by the same calls the report
+  makes (:func:`compile_tracking_kernels`), into the same cache (inherited environment,
+  ``NUMBA_CACHE_DIR`` included). Loading a cached function gives the machine code that
+  compiling it gives, and a cache entry built for other types is never picked;
+* numba writes each cache file through a temporary file and an atomic rename, but two
+  processes adding different signatures of one function at the same time can lose an index
+  entry or share a data file name; hence the child compiles nothing the parent compiles
+  before waiting for it (no function of :mod:`mecanum.dynamics`), and the parent waits
+  for it (or ends it) before it calls any of them;
+* if the child fails, is slower than :data:`WAIT_S` or cannot start, the run compiles
+  what it needs itself, as without it: the child only saves time;
+* no child when there is nothing to compile (every target cached: a warm run costs no
+  extra process), with numba's JIT disabled, or with ``MECANUM_BACKGROUND_COMPILE=0``.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+#: The environment variable that turns the background compilation off ("0").
+ENV_SWITCH = "MECANUM_BACKGROUND_COMPILE"
+
+#: How long the run waits for the child before it ends it and compiles itself [s]. Our
+#: choice: the child's work takes about 10 s of one core on a 2-core machine; 300 s only
+#: bounds a child that hangs, and waiting for a child that is still compiling never costs
+#: more than compiling the same functions after it.
+WAIT_S = 300.0
+
+
+def tracking_kernels() -> tuple:
+    """The compiled functions of the Figs. 9-13 section that the child compiles (their
+    top-level entries; their callees come with them)."""
+    from ..control.fuzzy_kernel import batch_flat, evaluate_flat
+    from ..control.trajectories import project_sequence
+    from ..tracking.loop import control_step
+
+    return (evaluate_flat, batch_flat, project_sequence, control_step)
+
+
+def compile_tracking_kernels(scenario: str | Path) -> None:
+    """Compile :func:`tracking_kernels` by the calls the report's tracking section makes
+    with the tracking scenario file ``scenario`` (its derived controller, its control law
+    as a drive of ``simulate()``, the path projection of the metrics, the control surface's
+    batch inference), each on one tiny input: the same argument types, so the same cache
+    entries."""
+    import numpy as np
+
+    from ..tracking import load_tracking_scenario
+    from ..tracking.drive import TrackingDrive
+
+    sc = load_tracking_scenario(scenario)  # evaluate_flat (the derived controller)
+    path = sc.build_reference()
+    s0 = np.asarray(sc.tracking_initial_state(path), dtype=float)
+    for kind in ("fuzzy", "pid"):
+        ctrl = sc.build_controller(kind)
+        TrackingDrive(ctrl, path)(0.0, s0)  # control_step
+    path.project(s0[:1], s0[1:2], ctrl.window_m)  # project_sequence
+    ctrl.fuzzy_system().evaluate_batch(np.zeros((1, 2)))  # batch_flat
+
+
+#: Groups of work a child can be asked for: name -> (dispatchers it compiles, how (called
+#: with the group's arguments)).
+GROUPS = {"tracking": (tracking_kernels, compile_tracking_kernels)}
+
+
+class Precompile:
+    """The child process of :func:`start` (``proc``; None: no child), a context manager
+    that ends the child on exit if it still runs (a failed or interrupted run does not
+    leave it behind)."""
+
+    def __init__(self, proc: subprocess.Popen | None = None):
+        self.proc = proc
+
+    def wait(self, timeout_s: float = WAIT_S) -> bool:
+        """Wait until the child has finished (True if it ran and succeeded); a child still
+        running after ``timeout_s`` is ended (False): the caller then compiles for itself."""
+        if self.proc is None:
+            return False
+        try:
+            return self.proc.wait(timeout=timeout_s) == 0
+        except subprocess.TimeoutExpired:
+            self.close()
+            return False
+
+    def close(self) -> None:
+        """End the child if it still runs."""
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait()
+
+    def __enter__(self) -> Precompile:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _needed(group: str) -> bool:
+    """True if some target of ``group`` has a cold cache (nothing compiled in this process,
+    no valid cache index on disk), judged as the dynamics' compile notice judges it."""
+    from ..dynamics.integrate import _is_cold
+
+    return any(_is_cold(d) for d in GROUPS[group][0]())
+
+
+def start(group: str, *args: str | Path) -> Precompile:
+    """Start a child compiling ``group`` (with the arguments ``args``, e.g. the tracking
+    scenario file); without one (``proc`` None) if there is nothing to gain (see the module
+    docstring) or it cannot start."""
+    if os.environ.get(ENV_SWITCH, "1") == "0":
+        return Precompile()
+    try:
+        from numba.core import config
+
+        if config.DISABLE_JIT or not _needed(group):
+            return Precompile()
+        env = dict(os.environ)
+        root = str(Path(__file__).resolve().parents[2])  # the directory holding mecanum/
+        env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "mecanum.studies.precompile", group, *map(str, args)],
+            env=env,
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+    except Exception:  # noqa: BLE001 - only a speed-up: the run goes on without it
+        return Precompile()
+    return Precompile(proc)
+
+
+def main(argv: list[str]) -> int:
+    """Child process: ``GROUP [ARG ...]``, compile the group."""
+    GROUPS[argv[0]][1](*argv[1:])
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

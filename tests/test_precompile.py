@@ -1,0 +1,81 @@
+"""The background compilation of `mecanum reproduce` (studies.precompile): the child compiles
+only functions no earlier section compiles, a warm cache or the switch starts no child, and
+a failing or hanging child is ended and changes nothing; the tracking loop compiles no
+literal specialisation of the kernels it shares with the batch runs."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+from numba.core import types
+
+from mecanum.studies import precompile
+from mecanum.studies.reproduce import data_file
+
+SCENARIO = data_file("track_sinusoid.toml")
+
+_CHILD = """
+import sys, numba
+from mecanum.studies import precompile
+precompile.compile_tracking_kernels(sys.argv[1])
+import mecanum.dynamics as D, pkgutil, importlib
+compiled = []
+for m in pkgutil.iter_modules(D.__path__):
+    mod = importlib.import_module("mecanum.dynamics." + m.name)
+    for name, obj in vars(mod).items():
+        if isinstance(obj, numba.core.registry.CPUDispatcher) and obj.overloads:
+            compiled.append(m.name + "." + name)
+missing = [d.__name__ for d in precompile.tracking_kernels() if not d.overloads]
+print(sorted(set(compiled)), missing)
+"""
+
+
+def test_the_child_compiles_its_targets_and_nothing_of_the_dynamics():
+    """Concurrent writers of one function's cache entries are what the design rules out:
+    the child must not compile what the sections before the tracking one compile."""
+    out = subprocess.run(
+        [sys.executable, "-c", _CHILD, str(SCENARIO)], capture_output=True, text=True, check=True
+    ).stdout
+    assert out.strip() == "[] []", out
+
+
+def test_no_child_when_switched_off_or_nothing_to_compile(monkeypatch):
+    monkeypatch.setenv(precompile.ENV_SWITCH, "0")
+    assert precompile.start("tracking", SCENARIO).proc is None
+    monkeypatch.delenv(precompile.ENV_SWITCH)
+    precompile.compile_tracking_kernels(SCENARIO)  # compiled (or loaded) in this process: warm
+    with precompile.start("tracking", SCENARIO) as bg:
+        assert bg.proc is None
+        assert bg.wait() is False
+
+
+def test_a_failing_or_hanging_child_is_reported_and_ended():
+    failing = precompile.Precompile(subprocess.Popen([sys.executable, "-c", "raise SystemExit(3)"]))
+    assert failing.wait() is False
+    hanging = precompile.Precompile(
+        subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    )
+    assert hanging.wait(timeout_s=0.2) is False
+    assert hanging.proc.poll() is not None  # ended, not left behind
+
+
+def test_tracking_loop_and_metrics_pass_no_literal_to_shared_kernels():
+    """A literal argument (the knot row 0, the first projection index -1) would compile a
+    second specialisation of the whole RK4/event kernel and of the projection."""
+    from mecanum.control import trajectories as T
+    from mecanum.dynamics import kernel as K
+    from mecanum.surface import surface_preset
+    from mecanum.tracking import TrackingController, track
+    from mecanum.vehicle import paper_table_1
+
+    path = T.sinusoid(0.5, 5.0, 20.0)
+    r = track(paper_table_1(), surface_preset("concrete"), path, TrackingController(), 0.1)
+    assert np.all(np.isfinite(r.cross_track))
+    for fn in (K.rk4_step, T.project):
+        # compiled in this process, or loaded: then the signatures of its cache index
+        sigs = list(fn.signatures) + [key[0] for key in fn._cache._cache_file._load_index()]
+        assert sigs, fn
+        for sig in sigs:
+            assert not any(isinstance(a, types.Literal) for a in sig), (fn, sig)
