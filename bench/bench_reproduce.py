@@ -8,8 +8,11 @@ other's baseline; the CPU time of the child process is printed beside the wall t
 shared machine wall time also counts the waiting).
 Each run's per-step wall times (its reproduce.json) are printed too, and the ratios
 without the optional MuJoCo section (present only where the ``mujoco`` extra is installed).
+A third cold ``--quick`` run with ``MECANUM_BACKGROUND_COMPILE=0`` is the baseline of the
+background compilation (studies/precompile.py: a second process compiles the tracking
+kernels while the first sections run); it pays off only where a second core is free.
 Merges ``{"reproduce": {...}}`` into ``bench/results.json``.
-Run: ``python bench/bench_reproduce.py`` (about 2-3 minutes).
+Run: ``python bench/bench_reproduce.py`` (about 3 minutes).
 """
 
 from __future__ import annotations
@@ -28,10 +31,10 @@ from _results import merge_results  # noqa: E402
 STEPS: dict[str, dict[str, float]] = {}
 
 
-def run(args: list[str], cache: str, name: str) -> tuple[float, float]:
-    """Wall time and CPU time (user + system of the child) [s] of one reproduce run; its
-    per-step wall times (from reproduce.json) go into STEPS[name]."""
-    env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+def run(args: list[str], cache: str, name: str, **env_extra: str) -> tuple[float, float]:
+    """Wall time and CPU time (user + system of the child and its children) [s] of one
+    reproduce run; its per-step wall times (from reproduce.json) go into STEPS[name]."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache, **env_extra)
     with tempfile.TemporaryDirectory() as tmp:
         out = str(Path(tmp) / "out")
         before = os.times()
@@ -58,6 +61,8 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as cache:
         cold_quick = run(["--quick"], cache, "quick cold")
         warm_quick = run(["--quick"], cache, "quick warm")
+    with tempfile.TemporaryDirectory() as cache:
+        cold_serial = run(["--quick"], cache, "quick 1-proc", MECANUM_BACKGROUND_COMPILE="0")
     ratio_cold = cold_quick[0] / cold_full[0]
     ratio_warm = warm_quick[0] / warm_full[0]
     res = {
@@ -71,6 +76,8 @@ def main() -> None:
         "quick_warm_cpu_s": warm_quick[1],
         "quick_over_full_cold": ratio_cold,
         "quick_over_full_warm": ratio_warm,
+        "quick_cold_no_background_compile_s": cold_serial[0],
+        "quick_cold_no_background_compile_cpu_s": cold_serial[1],
         "target_full_cold_s": 60.0,
         "target_quick_over_full": 1.0 / 3.0,
         "meets_target": cold_full[0] < 60.0,
@@ -81,6 +88,7 @@ def main() -> None:
     print(head + f"{'warm wall [s]':>15}{'warm CPU [s]':>14}")
     for name, c, w in (("full", cold_full, warm_full), ("--quick", cold_quick, warm_quick)):
         print(f"{name:<20}{c[0]:>14.1f}{c[1]:>14.1f}{w[0]:>15.1f}{w[1]:>14.1f}")
+    print(f"{'--quick, 1 process':<20}{cold_serial[0]:>14.1f}{cold_serial[1]:>14.1f}")
     print(f"quick / full (wall): cold {ratio_cold:.2f}, warm {ratio_warm:.2f} (target <= 0.33)")
     print(f"target: full cold < 60 s -> {'met' if res['meets_target'] else 'NOT met'}")
     # where the time goes: each step's wall time [s] in each run (reproduce.json)
