@@ -310,6 +310,9 @@ def drive_loop_noslip(
     need_rates = account or motor or pi
     if need_rates:
         _noslip_rates(s, p, rates)
+    # the vehicle row as an int64 variable, not the literal 0: a literal would make numba
+    # compile the whole model step a second time beside the int64 copy the plain runs use
+    k0 = np.int64(0)
     for n in range(n_steps):
         t = n * dt
         if n == 0 or every_step or motor or (pi and n % n_sub == 0):
@@ -317,7 +320,7 @@ def drive_loop_noslip(
                 n, t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat, scale,
                 every_step, n_sub, m, sat, knot_m,
             )  # fmt: skip
-        held = rk4_step_events(s, t, dt, knot_t, knot_m, 0, p, nxt)[1]
+        held = rk4_step_events(s, t, dt, knot_t, knot_m, k0, p, nxt)[1]
         if n == 0:
             _record(0, m, sat, wcmd, scale, torques, saturated, command, scales)
         if account:
@@ -375,6 +378,9 @@ def drive_loop_slip(
     account = record_every > 1
     motor = c[C_MOTOR] > 0.5
     pi = c[C_MODE] != MODE_TORQUE
+    # the vehicle row as an int64 variable, not the literal 0: a literal would make numba
+    # compile the whole model step a second time beside the int64 copy the plain runs use
+    k0 = np.int64(0)
     for n in range(n_steps):
         t = n * dt
         for i in range(4):
@@ -384,7 +390,7 @@ def drive_loop_slip(
                 n, t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat, scale,
                 every_step, n_sub, m, sat, knot_m,
             )  # fmt: skip
-        slip_step(s, t, dt, knot_t, knot_m, 0, p, nxt, held4, ws)
+        slip_step(s, t, dt, knot_t, knot_m, k0, p, nxt, held4, ws)
         if n == 0:
             _record(0, m, sat, wcmd, scale, torques, saturated, command, scales)
         if account:

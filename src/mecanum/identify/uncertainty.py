@@ -29,7 +29,10 @@ import math
 from collections.abc import Callable
 
 import numpy as np
-from scipy import stats
+
+# scipy.special, not scipy.stats: the two quantiles below are all we need, and importing
+# scipy.stats costs every command that identifies anything ~0.5 s (measured)
+from scipy.special import ndtri, stdtrit
 
 #: Coverage of every interval we report (the brief: 95 %).
 LEVEL = 0.95
@@ -58,7 +61,8 @@ def t_interval(estimate: float, u_c: float, nu: float, level: float = LEVEL) -> 
     """(low, high) = estimate -+ t_{(1+level)/2, nu} u_c; NaN if u_c or nu is NaN."""
     if not (math.isfinite(u_c) and nu > 0):
         return (math.nan, math.nan)
-    q = stats.norm.ppf(0.5 + level / 2) if math.isinf(nu) else stats.t.ppf(0.5 + level / 2, nu)
+    p = 0.5 + level / 2
+    q = float(ndtri(p)) if math.isinf(nu) else float(stdtrit(nu, p))
     return (estimate - q * u_c, estimate + q * u_c)
 
 
