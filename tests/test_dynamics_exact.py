@@ -189,6 +189,34 @@ def test_contact_forces_match_newton_euler_constraint_forces():
         np.testing.assert_allclose(tr.contact_force[n], expected, rtol=1e-9, atol=1e-12)
 
 
+@pytest.mark.parametrize(
+    "drive",
+    [
+        [0.09, 0.12, 0.09, 0.12],  # within the adhesion, wheels breaking loose from rest
+        TorqueSchedule(np.array([0.0, 1.0]), np.array([[0.05] * 4, [1.0] * 4])),  # exceeds
+        [-0.02, 0.02, 0.02, -0.02],  # below breakaway: held at rest (stalled)
+    ],
+)
+def test_validity_check_without_derived_arrays_matches_them(drive):
+    """simulate()'s validity check (max adhesion use and its first excess, by the blocked
+    pass that keeps no arrays) gives the numbers of the derived signals' arrays, bitwise,
+    and leaves those arrays to be made when first read."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        tr = simulate(paper_table_1(), SURFACE_PRESETS["concrete"], drive, 2.0, 1e-3)
+    assert "_derived" not in tr.__dict__  # the check made no derived arrays
+    top, first = tr._adhesion_extent
+    use = tr.adhesion_use
+    over = np.any(use > 1.0, axis=1)
+    assert top == np.max(use)
+    assert first == (int(np.argmax(over)) if np.any(over) else None)
+    v = tr.validity()
+    assert v["max_adhesion_use"] == np.max(use)
+    assert v["adhesion_exceeded_from_s"] == (None if first is None else tr.t[first])
+
+
 # ---- closed forms of straight motion (docs/design.md 3) ---------------------------------------
 def _straight_closed_form(veh: Vehicle, surf: Surface, torque: float, t: np.ndarray):
     """v(t) = v* (1 - exp(-t / tau)), v* = (M/(P R) - F0)/K, tau = (m + 4 J1/R^2)/(4 K P)."""

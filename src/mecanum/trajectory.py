@@ -87,6 +87,18 @@ class Trajectory:
             self.states, self.torques, self.stuck, self.params, self.vehicle, self.surface
         )
 
+    @functools.cached_property
+    def _adhesion_extent(self) -> tuple[float, int | None]:
+        """(max adhesion use, first sample above 1 or None): from the derived signals when
+        they exist, else by the model's pass that makes none of their arrays (a run's
+        validity check, :func:`mecanum.simulate`, then costs no derived signals)."""
+        fn = self.model_spec.adhesion_extent
+        if fn is None or "_derived" in self.__dict__:
+            use = self.adhesion_use
+            over = np.any(use > 1.0, axis=1)
+            return float(np.max(use)), (int(np.argmax(over)) if np.any(over) else None)
+        return fn(self.states, self.torques, self.stuck, self.params, self.vehicle, self.surface)
+
     @property
     def accel(self) -> np.ndarray:
         return self._derived["accel"]
@@ -344,14 +356,16 @@ class Trajectory:
         ``adhesion=False`` leaves out ``max_adhesion_use`` for a model with wheel slip
         (whose law bounds the force itself), so that the check needs no derived signals:
         what :func:`mecanum.simulate` uses for its warnings (the contact forces of a slip
-        run cost more than integrating it; they are computed when first read).
+        run cost more than integrating it; they are computed when first read). A no-slip
+        model's adhesion figures come from its ``adhesion_extent`` pass, which makes none
+        of the derived arrays either (the same numbers, bitwise).
         """
         t = self.t
         no_slip = self.model_spec.no_slip
         exceeded = None
         if no_slip:  # a model with wheel slip bounds the force itself
-            slip_any = np.any(self.slip, axis=1)
-            exceeded = float(t[np.argmax(slip_any)]) if np.any(slip_any) else None
+            first = self._adhesion_extent[1]
+            exceeded = None if first is None else float(t[first])
         stalled = None
         held = self.stuck
         if held[-1] and np.any(np.abs(self.torques[-1]) > 0.0) and not self._commanded_to_rest():
@@ -359,7 +373,9 @@ class Trajectory:
             stalled = float(t[moving[-1] + 1]) if moving.size else float(t[0])
         out: dict[str, Any] = {"model": self.model}
         if no_slip or adhesion:
-            out["max_adhesion_use"] = float(np.max(self.adhesion_use))
+            out["max_adhesion_use"] = (
+                self._adhesion_extent[0] if no_slip else float(np.max(self.adhesion_use))
+            )
         return {
             **out,
             "adhesion_exceeded_from_s": exceeded,

@@ -841,11 +841,11 @@ def rk4_batch_serial(state0, t0, dt, n_steps, record_every, knot_t, knot_m, para
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
-def outputs_modes(states, torques, p, rates, mres, accel, stuck):
-    """Wheel rates [rad/s], resistance moments [N m] (the holding moment for a stuck wheel),
-    body accelerations and per-wheel stuck flags along a recorded trajectory of one vehicle
-    (states (n, 6), torques (n, 4)); arrays written in place."""
-    for n in range(states.shape[0]):
+def outputs_block(states, torques, p, lo, hi, rates, mres, accel, stuck):
+    """:func:`outputs_modes` of the samples lo..hi-1, written to rows 0..hi-lo-1 of the
+    outputs (a block of a run: for a pass that keeps only a reduction of them)."""
+    for j in range(hi - lo):
+        n = j + lo
         vx = states[n, 3]
         vy = states[n, 4]
         om = states[n, 5]
@@ -870,24 +870,32 @@ def outputs_modes(states, torques, p, rates, mres, accel, stuck):
         for i in range(4):
             v = _v(p, i, vx, vy, om)
             if (smask >> i) & 1:
-                stuck[n, i] = True
-                rates[n, i] = 0.0
-                mres[n, i] = _sel(i, g0, g1, g2, g3)
+                stuck[j, i] = True
+                rates[j, i] = 0.0
+                mres[j, i] = _sel(i, g0, g1, g2, g3)
                 h = _sel(i, h0, h1, h2, h3)
                 a0 -= p[BR0 + i] * h
                 a1 -= p[BR0 + 4 + i] * h
                 a2 -= p[BR0 + 8 + i] * h
             else:
-                stuck[n, i] = False
-                rates[n, i] = v / p[R0 + i]
-                mres[n, i] = rolling_moment(p[PRK0 + i], p[PRF0 + i], v, _sel(i, s0, s1, s2, s3))
+                stuck[j, i] = False
+                rates[j, i] = v / p[R0 + i]
+                mres[j, i] = rolling_moment(p[PRK0 + i], p[PRF0 + i], v, _sel(i, s0, s1, s2, s3))
         if smask == 15 and p[IRANK] > 0.5:
             a0 = 0.0
             a1 = 0.0
             a2 = 0.0
-        accel[n, 0] = a0
-        accel[n, 1] = a1
-        accel[n, 2] = a2
+        accel[j, 0] = a0
+        accel[j, 1] = a1
+        accel[j, 2] = a2
+
+
+@nb.njit(cache=True, error_model="numpy", nogil=True)
+def outputs_modes(states, torques, p, rates, mres, accel, stuck):
+    """Wheel rates [rad/s], resistance moments [N m] (the holding moment for a stuck wheel),
+    body accelerations and per-wheel stuck flags along a recorded trajectory of one vehicle
+    (states (n, 6), torques (n, 4)); arrays written in place."""
+    outputs_block(states, torques, p, 0, states.shape[0], rates, mres, accel, stuck)
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)

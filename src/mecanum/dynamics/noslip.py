@@ -116,6 +116,7 @@ def no_slip_model(
         reference=integrate.reference,
         initially_stuck=integrate.initially_stuck,
         derived=contact.derived_signals,
+        adhesion_extent=contact.adhesion_extent,
         effective_mass_kg=effective_mass_kg,
         check_vehicle=check_vehicle,
         options=dict(options or {}),

@@ -15,6 +15,8 @@ A model is a state layout plus what integrates it:
 * ``initially_stuck(s0, torques0, row)`` - the stuck flags (4,) of the initial state;
 * ``derived(states, torques, stuck, params, vehicle, surface)`` - the recorded outputs
   (wheel rates, resistance, accelerations, contact forces, adhesion use, ...);
+* ``adhesion_extent`` (optional) - the maximum adhesion use and its first excess from the
+  same arguments, without the arrays (the validity check of a run);
 * ``effective_mass_kg(vehicle)`` - the inertia of straight motion (:mod:`.straight`);
 * ``check_vehicle(vehicle)`` - raises :class:`~mecanum.errors.UserInputError` for a vehicle
   the model cannot describe;
@@ -90,6 +92,10 @@ class Model:
     #: (parameter rows (N, layout size), vehicles with the loads used): :attr:`prepare`
     #: for many vehicles at once, vectorised; None: ``prepare`` per vehicle.
     prepare_batch: Callable[..., Any] | None = None
+    #: ``adhesion_extent(states, torques, stuck, params, vehicle, surface)`` -> (max
+    #: adhesion use, index of the first sample above 1 or None): what a no-slip run's
+    #: validity check needs, without the arrays of :attr:`derived`; None: from those.
+    adhesion_extent: Callable[..., tuple[float, int | None]] | None = None
 
     @property
     def state_dim(self) -> int:
