@@ -128,7 +128,7 @@ def run_batch(
         fn, family = K.rk4_batch_parallel, "threaded"
     else:
         fn, family = K.rk4_batch_serial, "serial"
-    announce_compile(family, fn, K.outputs_modes, K.is_stuck)
+    announce_compile(family, fn, K.outputs_block, K.is_stuck)
     return call_batch_kernel(fn, state0, t0, dt, n_steps, record_every, knot_t, knot_m, params)
 
 
