@@ -529,37 +529,6 @@ _event_inline = nb.njit(cache=True, inline="always", error_model="numpy", nogil=
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
-def _step_rolling(p, x, y, ps, vx, vy, om, t, dt, knot_t, knot_m, k, s0, s1, s2, s3):
-    """The step with every wheel rolling (Coulomb signs s0..s3), the most common one:
-    the stage function with the stuck set the constant 0, so that the compiler drops every
-    per-wheel test of the stuck set. Returns the new state and the wheel rolling speeds
-    there (10-tuple): the caller's end test needs them and so does the next step's start.
-
-    The only inlined copy of the stage function (compile time: its IR once); a step with
-    stuck wheels calls the plain :func:`_sub_mode` (the same arithmetic)."""
-    nx = _sub_mode_inline(p, x, y, ps, vx, vy, om, t, dt, knot_t, knot_m, k, 0, s0, s1, s2, s3)
-    return (
-        nx[0],
-        nx[1],
-        nx[2],
-        nx[3],
-        nx[4],
-        nx[5],
-        _v(p, 0, nx[3], nx[4], nx[5]),
-        _v(p, 1, nx[3], nx[4], nx[5]),
-        _v(p, 2, nx[3], nx[4], nx[5]),
-        _v(p, 3, nx[3], nx[4], nx[5]),
-    )
-
-
-@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
-def _rolling_kept(s0, s1, s2, s3, r):
-    """True if every wheel of a :func:`_step_rolling` result ``r`` still rolls with the
-    sign it started with (or reached zero speed exactly at the end): no event inside."""
-    return s0 * r[6] >= 0.0 and s1 * r[7] >= 0.0 and s2 * r[8] >= 0.0 and s3 * r[9] >= 0.0
-
-
-@nb.njit(cache=True, error_model="numpy", nogil=True)
 def _step_one_mode(p, x, y, ps, vx, vy, om, t, dt, knot_t, knot_m, k):
     """The common step: the mode at its start (every wheel rolling, or a stuck set whose
     holding moments are unique and within their bounds) holds to its end, with no event
@@ -579,18 +548,24 @@ def _step_one_mode(p, x, y, ps, vx, vy, om, t, dt, knot_t, knot_m, k):
     c2, s2 = _sign_or_zero(v2)
     c3, s3 = _sign_or_zero(v3)
     cand = c0 | (c1 << 1) | (c2 << 2) | (c3 << 3)
+    if cand != 0:  # wheels at rest: they must form a full-rank set that holds now
+        if p[SM0 + cand] < 0.5:  # redundant or inconsistent stuck set: the general path
+            return (x, y, ps, vx, vy, om), False
+        m0, m1, m2, m3 = _torques4(t, knot_t, knot_m, k)
+        bm0, bm1, bm2 = _drive(p, m0, m1, m2, m3)
+        a0, a1, a2 = _afree(p, vx, vy, om, bm0, bm1, bm2, cand, s0, s1, s2, s3)
+        if _margin_simple(p, cand, a0, a1, a2) < 0.0:  # a wheel breaks loose now
+            return (x, y, ps, vx, vy, om), False
+    # one call site of the inlined stage function (compile time: its IR once)
+    nx = _sub_mode_inline(p, x, y, ps, vx, vy, om, t, dt, knot_t, knot_m, k, cand, s0, s1, s2, s3)
     if cand == 0:  # every wheel rolls: the signs must hold to the end
-        r = _step_rolling(p, x, y, ps, vx, vy, om, t, dt, knot_t, knot_m, k, s0, s1, s2, s3)
-        return (r[0], r[1], r[2], r[3], r[4], r[5]), _rolling_kept(s0, s1, s2, s3, r)
-    # wheels at rest: they must form a full-rank set that holds now
-    if p[SM0 + cand] < 0.5:  # redundant or inconsistent stuck set: the general path
-        return (x, y, ps, vx, vy, om), False
-    m0, m1, m2, m3 = _torques4(t, knot_t, knot_m, k)
-    bm0, bm1, bm2 = _drive(p, m0, m1, m2, m3)
-    a0, a1, a2 = _afree(p, vx, vy, om, bm0, bm1, bm2, cand, s0, s1, s2, s3)
-    if _margin_simple(p, cand, a0, a1, a2) < 0.0:  # a wheel breaks loose now
-        return (x, y, ps, vx, vy, om), False
-    nx = _sub_mode(p, x, y, ps, vx, vy, om, t, dt, knot_t, knot_m, k, cand, s0, s1, s2, s3)
+        ok = (
+            s0 * _v(p, 0, nx[3], nx[4], nx[5]) >= 0.0
+            and s1 * _v(p, 1, nx[3], nx[4], nx[5]) >= 0.0
+            and s2 * _v(p, 2, nx[3], nx[4], nx[5]) >= 0.0
+            and s3 * _v(p, 3, nx[3], nx[4], nx[5]) >= 0.0
+        )
+        return nx, ok
     if _event_inline(p, nx[3], nx[4], nx[5], t + dt, knot_t, knot_m, k, cand, cand, s0, s1, s2, s3):
         return nx, False
     # every wheel at rest at the end: the general path decides whether it is held there
@@ -769,57 +744,23 @@ def wheel_terms(s, m, p, rates, mres):
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
 def _run_one(k, state0, t0, dt, n_steps, record_every, knot_t, knot_m, params, out, stuck):
-    """Integrate vehicle k of a batch (see :func:`rk4_batch_parallel`): the state lives in
-    scalars, and the wheel speeds at the end of a step are the next step's start ones; a
-    step with every wheel rolling goes straight to :func:`_step_rolling`, any other to
-    :func:`rk4_step_events` (the same steps as calling that for every one, bitwise)."""
     k = np.int64(k)
     s = state0[k].copy()
     nxt = np.empty(6)
     p = params[k]
     for j in range(6):
         out[0, k, j] = s[j]
-    x, y, ps, vx, vy, om = s[0], s[1], s[2], s[3], s[4], s[5]
-    v0 = _v(p, 0, vx, vy, om)
-    v1 = _v(p, 1, vx, vy, om)
-    v2 = _v(p, 2, vx, vy, om)
-    v3 = _v(p, 3, vx, vy, om)
     rec = 1
     count = 0
     for n in range(n_steps):
-        t = t0 + n * dt
-        held = False
-        general = True
-        if abs(v0) > VZERO and abs(v1) > VZERO and abs(v2) > VZERO and abs(v3) > VZERO:
-            s0 = 1.0 if v0 > 0.0 else -1.0
-            s1 = 1.0 if v1 > 0.0 else -1.0
-            s2 = 1.0 if v2 > 0.0 else -1.0
-            s3 = 1.0 if v3 > 0.0 else -1.0
-            r = _step_rolling(p, x, y, ps, vx, vy, om, t, dt, knot_t, knot_m, k, s0, s1, s2, s3)
-            if _rolling_kept(s0, s1, s2, s3, r):
-                x, y, ps, vx, vy, om, v0, v1, v2, v3 = r
-                general = False
-            else:  # a wheel reached zero speed inside the step: locate the event
-                s[0], s[1], s[2], s[3], s[4], s[5] = x, y, ps, vx, vy, om
-                held = _step_events(s, t, dt, knot_t, knot_m, k, p, nxt)[1]
-        else:
-            s[0], s[1], s[2], s[3], s[4], s[5] = x, y, ps, vx, vy, om
-            held = rk4_step_events(s, t, dt, knot_t, knot_m, k, p, nxt)[1]
-        if general:
-            x, y, ps, vx, vy, om = nxt[0], nxt[1], nxt[2], nxt[3], nxt[4], nxt[5]
-            v0 = _v(p, 0, vx, vy, om)
-            v1 = _v(p, 1, vx, vy, om)
-            v2 = _v(p, 2, vx, vy, om)
-            v3 = _v(p, 3, vx, vy, om)
+        held = rk4_step_events(s, t0 + n * dt, dt, knot_t, knot_m, k, p, nxt)[1]
+        for j in range(6):
+            s[j] = nxt[j]
         count += 1
         if count == record_every:  # a counter, not n % record_every: no division per step
             count = 0
-            out[rec, k, 0] = x
-            out[rec, k, 1] = y
-            out[rec, k, 2] = ps
-            out[rec, k, 3] = vx
-            out[rec, k, 4] = vy
-            out[rec, k, 5] = om
+            for j in range(6):
+                out[rec, k, j] = s[j]
             stuck[rec - 1, k] = held
             rec += 1
 
