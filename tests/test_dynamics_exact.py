@@ -444,3 +444,49 @@ def test_batched_preparation_gives_bitwise_the_rows_of_one_by_one():
     rows, _ = spec.prepare_batch(vehicles, floors, 1e-3)
     for k, (v, f) in enumerate(zip(vehicles, floors)):
         np.testing.assert_array_equal(rows[k], spec.prepare(v, f, 1e-3).params.row)
+
+
+def test_stick_slip_tables_match_numpy_pseudo_inverses():
+    """The stuck sets' tables (closed-form inverses where G_SS is well conditioned, SVD
+    elsewhere) against numpy's pinv and matrix_rank of each G_SS, for generic vehicles and
+    for the singular cases: omni wheels (0 deg, rank-2 J), one side at 0 deg, the printed
+    model's rank-2 torque map."""
+    import mecanum as mc
+    from mecanum.dynamics.layout import KERNEL_PARAMS
+    from mecanum.dynamics.model import mode_tables
+
+    rng = np.random.default_rng(5)
+    vehicles = [
+        mc.make_vehicle(
+            mass_kg=rng.uniform(4, 30),
+            wheel_radius_m=rng.uniform(0.03, 0.1),
+            half_wheelbase_m=rng.uniform(0.1, 0.5),
+            half_track_m=rng.uniform(0.1, 0.4),
+            yaw_inertia_kgm2=rng.uniform(0.2, 3.0),
+            wheel_spin_inertia_kgm2=rng.uniform(1e-4, 3e-3, 4),
+            roller_angle_rad=np.radians(rng.uniform(20, 70, 4)),
+        )
+        for _ in range(6)
+    ]
+    vehicles += [paper_table_1(0.0), paper_table_1(np.array([0.0, 45.0, 0.0, 45.0]))]
+    rows = [prepare(v, CONCRETE, "exact", 1e-3)[1] for v in vehicles]
+    rows.append(prepare(paper_table_1(), CONCRETE, "paper", 1e-3)[1])
+    gs = np.stack([KERNEL_PARAMS.get(r, "G") for r in rows])
+    xs, ns, full = mode_tables(gs)
+    for k, g in enumerate(gs):
+        for mask in range(1, 16):
+            idx = [i for i in range(4) if mask >> i & 1]
+            g_ss = g[np.ix_(idx, idx)]
+            scale = np.abs(g_ss).max()
+            rank = np.linalg.matrix_rank(g_ss, tol=1e-10 * np.linalg.norm(g_ss, 2))
+            assert full[k, mask] == (rank == len(idx))
+            want = np.linalg.pinv(g_ss, rcond=1e-10)
+            np.testing.assert_allclose(
+                xs[k, mask][np.ix_(idx, idx)], want, rtol=1e-9, atol=1e-9 / scale
+            )
+            n = ns[k, mask][idx]
+            if rank == len(idx) - 1:  # a line: unit null vector of G_SS
+                assert abs(np.linalg.norm(n) - 1.0) < 1e-12
+                np.testing.assert_allclose(g_ss @ n, 0.0, atol=1e-9 * scale)
+            else:
+                assert np.all(n == 0.0)

@@ -14,7 +14,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .vehicle import Vehicle
+from .vehicle import Vehicle, VehicleArrays, stack_vehicles
 
 #: Wheel-torque sign patterns (M_1..M_4) of the elementary motions of the standard "O"
 #: layout (handedness s = (-1, +1, +1, -1), docs/design.md 2): equal-magnitude torques in this
@@ -38,13 +38,14 @@ def jacobian(vehicle: Vehicle) -> np.ndarray:
     return jacobians([vehicle])[0]
 
 
-def jacobians(vehicles: Sequence[Vehicle]) -> np.ndarray:
-    """:func:`jacobian` of N vehicles at once (N, 4, 3), vectorised over the vehicles."""
-    pos = np.array([v.positions_m for v in vehicles], dtype=float)  # (N, 4, 2)
-    t = np.array([v.handedness * np.tan(v.roller_angles_rad) for v in vehicles], dtype=float)
-    radii = np.array([v.radii_m for v in vehicles], dtype=float)
+def jacobians(vehicles: Sequence[Vehicle] | VehicleArrays) -> np.ndarray:
+    """:func:`jacobian` of N vehicles at once (N, 4, 3), vectorised over the vehicles
+    (a list, or their :class:`~mecanum.vehicle.VehicleArrays`)."""
+    va = stack_vehicles(vehicles)
+    pos = va.positions_m  # (N, 4, 2)
+    t = va.handedness * np.tan(va.roller_angles_rad)
     rows = np.stack([np.ones_like(t), t, -pos[:, :, 1] + t * pos[:, :, 0]], axis=2)
-    return rows / radii[:, :, None]
+    return rows / va.radii_m[:, :, None]
 
 
 def paper_jacobian(vehicle: Vehicle) -> np.ndarray:

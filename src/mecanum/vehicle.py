@@ -12,6 +12,8 @@ in B with handedness s = (-1, +1, +1, -1) (paper section 1.2, below eq. 7).
 from __future__ import annotations
 
 import math
+import operator
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -186,6 +188,56 @@ class Vehicle:
         from .display import html
 
         return html(self)
+
+
+#: The wheel attributes :func:`stack_vehicles` gathers, in the order of its array's last axis.
+_WHEEL_ATTRS = operator.attrgetter(
+    "x_m", "y_m", "radius_m", "spin_inertia_kgm2", "roller_angle_rad", "handedness", "load_N"
+)
+
+
+@dataclass(frozen=True)
+class VehicleArrays:
+    """The parameters of N vehicles as stacked arrays (SI units), the same numbers as each
+    vehicle's array views (:attr:`Vehicle.positions_m`, ...) with a leading axis N.
+
+    Built by :func:`stack_vehicles` in one pass over the wheels: the batch set-up reads
+    these instead of calling the per-vehicle properties (each builds a small array, which
+    for 10,000 vehicles cost more than the arithmetic).
+    """
+
+    positions_m: np.ndarray  # (N, 4, 2)
+    radii_m: np.ndarray  # (N, 4)
+    spin_inertias_kgm2: np.ndarray  # (N, 4)
+    roller_angles_rad: np.ndarray  # (N, 4)
+    handedness: np.ndarray  # (N, 4), float
+    loads_N: np.ndarray  # (N, 4)
+    mass_kg: np.ndarray  # (N,)
+    yaw_inertia_kgm2: np.ndarray  # (N,)
+
+    def __len__(self) -> int:
+        return self.mass_kg.shape[0]
+
+
+def stack_vehicles(vehicles: Sequence[Vehicle] | VehicleArrays) -> VehicleArrays:
+    """The :class:`VehicleArrays` of N vehicles (returned as is if already stacked)."""
+    if isinstance(vehicles, VehicleArrays):
+        return vehicles
+    n = len(vehicles)
+    w = np.array([_WHEEL_ATTRS(x) for v in vehicles for x in v.wheels], dtype=float)
+    w = w.reshape(n, 4, 7)
+    body = np.array([(v.mass_kg, v.yaw_inertia_kgm2) for v in vehicles], dtype=float)
+    body = body.reshape(n, 2)
+    return VehicleArrays(
+        positions_m=w[:, :, 0:2],
+        radii_m=w[:, :, 2],
+        spin_inertias_kgm2=w[:, :, 3],
+        roller_angles_rad=w[:, :, 4],
+        handedness=w[:, :, 5],
+        loads_N=w[:, :, 6],
+        mass_kg=body[:, 0],
+        yaw_inertia_kgm2=body[:, 1],
+    )
 
 
 def box_yaw_inertia(

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..errors import UserInputError
 from ..kinematics import jacobians
-from ..vehicle import Vehicle
+from ..vehicle import Vehicle, VehicleArrays, stack_vehicles
 from .model import ModelForm
 from .noslip import no_slip_model
 
@@ -27,18 +27,19 @@ def mass_matrix(vehicle: Vehicle) -> np.ndarray:
     return _mass_matrices([vehicle])[3][0]
 
 
-def _mass_matrices(vehicles: list[Vehicle]) -> tuple[np.ndarray, ...]:
-    """(J (N, 4, 3), J^T (N, 3, 4), m (N,), M (N, 3, 3)) of N vehicles, vectorised: J by
+def _mass_matrices(vehicles: list[Vehicle] | VehicleArrays) -> tuple[np.ndarray, ...]:
+    """(J (N, 4, 3), J^T (N, 3, 4), m (N,), M (N, 3, 3)) of N vehicles (a list or their
+    :class:`~mecanum.vehicle.VehicleArrays`), vectorised: J by
     :func:`mecanum.kinematics.jacobians`, M = diag(m, m, I_C) + J^T diag(J1) J."""
-    j = jacobians(vehicles)
-    j1 = np.array([v.spin_inertias_kgm2 for v in vehicles], dtype=float)
-    m = np.array([v.mass_kg for v in vehicles], dtype=float)
-    i_c = np.array([v.yaw_inertia_kgm2 for v in vehicles], dtype=float)
+    va = stack_vehicles(vehicles)
+    j = jacobians(va)
+    j1 = va.spin_inertias_kgm2
+    m = va.mass_kg
     jt = np.ascontiguousarray(np.swapaxes(j, 1, 2))
-    mm = np.zeros((len(vehicles), 3, 3))
+    mm = np.zeros((len(va), 3, 3))
     mm[:, 0, 0] = m
     mm[:, 1, 1] = m
-    mm[:, 2, 2] = i_c
+    mm[:, 2, 2] = va.yaw_inertia_kgm2
     mm += jt @ (j1[:, :, None] * j)
     return j, jt, m, mm
 
@@ -64,13 +65,17 @@ def form(vehicle: Vehicle, external_force_body: np.ndarray | None = None) -> Mod
     )
 
 
-def form_many(vehicles: list[Vehicle], external_force_body: np.ndarray | None = None) -> ModelForm:
-    """:func:`form` of N vehicles at once, as one :class:`ModelForm` whose arrays carry a
+def form_many(
+    vehicles: list[Vehicle] | VehicleArrays, external_force_body: np.ndarray | None = None
+) -> ModelForm:
+    """:func:`form` of N vehicles at once (a list, or their
+    :class:`~mecanum.vehicle.VehicleArrays`), as one :class:`ModelForm` whose arrays carry a
     leading axis N (B (N, 3, 4), ...); ``external_force_body`` (N, 3) or None. Vectorised
     over the vehicles (the batch set-up of :func:`mecanum.simulate_batch`): J and M by
     :func:`_mass_matrices`, B = M^-1 J^T, c = m M^-1 e_x, m M^-1 e_y, a_ext = M^-1 F_ext."""
-    n = len(vehicles)
-    j, jt, m, mm = _mass_matrices(vehicles)
+    va = stack_vehicles(vehicles)
+    n = len(va)
+    j, jt, m, mm = _mass_matrices(va)
     minv = np.linalg.inv(mm)
     b = minv @ jt
     f_ext = np.zeros((n, 3)) if external_force_body is None else np.asarray(external_force_body)
@@ -100,7 +105,9 @@ def _form_no_options(
 
 
 def _form_many_no_options(
-    vehicles: list[Vehicle], external_force_body: np.ndarray | None = None, **options
+    vehicles: list[Vehicle] | VehicleArrays,
+    external_force_body: np.ndarray | None = None,
+    **options,
 ) -> ModelForm:
     _refuse_options(options)
     return form_many(vehicles, external_force_body)

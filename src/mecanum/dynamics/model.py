@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..surface import Surface
-from ..vehicle import G_STANDARD, Vehicle
+from ..vehicle import G_STANDARD, Vehicle, VehicleArrays, stack_vehicles
 from .layout import KERNEL_PARAMS
 
 
@@ -44,6 +44,57 @@ def slope_force(vehicle: Vehicle, slope_angle_rad: float) -> np.ndarray:
 _MASKS_BY_SIZE = {k: [m for m in range(1, 16) if bin(m).count("1") == k] for k in (1, 2, 3, 4)}
 
 
+#: Largest Frobenius condition number ||A|| ||A^-1|| at which a stuck set's G_SS is inverted
+#: in closed form (our choice: the inverse is then good to ~1e-10 relative, and the matrix
+#: is certainly of full rank at the SVD's decision, sv_min > 1e-10 sv_max); the others,
+#: singular or nearly so, take the SVD.
+_CLOSED_FORM_MAX_COND = 1e6
+
+
+def _closed_inverse(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Inverses of a stack of 1 x 1, 2 x 2 or 3 x 3 matrices (..., s, s) by the adjugate,
+    A^-1 = adj(A) / det(A), and whether each is well conditioned enough to be used
+    (Frobenius condition number <= :data:`_CLOSED_FORM_MAX_COND`; False where singular).
+    Elementwise arithmetic over the stack: no LAPACK call per matrix."""
+    s = a.shape[-1]
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        if s == 1:
+            inv = 1.0 / a
+        elif s == 2:
+            det = a[..., 0, 0] * a[..., 1, 1] - a[..., 0, 1] * a[..., 1, 0]
+            adj = np.stack(
+                [
+                    np.stack([a[..., 1, 1], -a[..., 0, 1]], axis=-1),
+                    np.stack([-a[..., 1, 0], a[..., 0, 0]], axis=-1),
+                ],
+                axis=-2,
+            )
+            inv = adj / det[..., None, None]
+        else:  # 3 x 3: the columns of adj(A) are the cross products of A's rows
+            r0, r1, r2 = a[..., 0, :], a[..., 1, :], a[..., 2, :]
+            c0 = np.cross(r1, r2)
+            det = np.sum(r0 * c0, axis=-1)
+            adj = np.stack([c0, np.cross(r2, r0), np.cross(r0, r1)], axis=-1)
+            inv = adj / det[..., None, None]
+        cond = np.sqrt(np.sum(a * a, axis=(-2, -1)) * np.sum(inv * inv, axis=(-2, -1)))
+    ok = cond <= _CLOSED_FORM_MAX_COND  # False for nan and inf (singular)
+    return inv, ok
+
+
+def _svd_tables(gs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pseudo-inverse, line null vector (zeros unless the null space is a line) and
+    full-rank flag of a stack of square matrices (M, s, s) by SVD, rank decisions at 1e-10
+    of the largest singular value (our choice)."""
+    size = gs.shape[-1]
+    u, sv, vt = np.linalg.svd(gs)
+    keep = sv > 1e-10 * sv[..., :1]  # rank decision per matrix
+    inv = np.where(keep, 1.0 / np.where(keep, sv, 1.0), 0.0)
+    pinv = np.einsum("mji,mj,mlj->mil", vt, inv, u)  # V diag(1/s) U^T
+    line = np.sum(keep, axis=1) == size - 1  # a one-dimensional null space
+    null = np.where(line[:, None], vt[:, -1, :], 0.0)
+    return pinv, null, np.all(keep, axis=1)
+
+
 def mode_tables(g: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The stick-slip tables of the kernel for G = JR B_res (4 x 4, or a stack (N, 4, 4):
     then every table gets the leading axis N).
@@ -55,8 +106,13 @@ def mode_tables(g: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     redundant case, e.g. two wheels of one side at 0 deg, or all four wheels), else zeros.
     The third table flags the sets whose G_SS has full rank (unique holding moments, and
     G_SS h = r always solvable): the kernels' cheap path for a step with stuck wheels.
-    Rank decisions at 1e-10 of the largest singular value (our choice). One SVD call per
-    set size for the whole stack.
+
+    Sets of one to three wheels whose G_SS is well conditioned (the usual case) are
+    inverted in closed form (:func:`_closed_inverse`); the others, and the set of all four
+    wheels (G = JR B_res has rank 3 at most), by SVD with rank decisions at 1e-10 of the
+    largest singular value (our choice), one call per set size for the whole stack. Each
+    matrix's numbers depend on that matrix only, so a vehicle gets the same tables alone
+    and in a batch.
     """
     g = np.asarray(g, dtype=float)
     single = g.ndim == 2
@@ -68,16 +124,22 @@ def mode_tables(g: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     for size, masks in _MASKS_BY_SIZE.items():
         idx = np.array([[i for i in range(4) if m >> i & 1] for m in masks])  # (k, size)
         gs = g[:, idx[:, :, None], idx[:, None, :]]  # (N, k, size, size)
-        u, sv, vt = np.linalg.svd(gs)
-        keep = sv > 1e-10 * sv[..., :1]  # rank decision per matrix
-        inv = np.where(keep, 1.0 / np.where(keep, sv, 1.0), 0.0)
-        pinv = np.einsum("nkji,nkj,nklj->nkil", vt, inv, u)  # V diag(1/s) U^T
+        if size < 4:
+            pinv, ok = _closed_inverse(gs)
+            null = np.zeros(gs.shape[:-1])
+            rank_full = ok.astype(float)
+        else:
+            pinv = np.empty_like(gs)
+            null = np.empty(gs.shape[:-1])
+            rank_full = np.empty(gs.shape[:2])
+            ok = np.zeros(gs.shape[:2], dtype=bool)
+        if not np.all(ok):
+            hard = ~ok
+            pinv[hard], null[hard], rank_full[hard] = _svd_tables(gs[hard])
         m = np.array(masks)
         xs[:, m[:, None, None], idx[:, :, None], idx[:, None, :]] = pinv
-        line = np.sum(keep, axis=2) == size - 1  # (N, k): a one-dimensional null space
-        null = np.where(line[..., None], vt[..., -1, :], 0.0)  # (N, k, size)
         ns[:, m[:, None], idx] = null
-        full[:, m] = np.all(keep, axis=2)
+        full[:, m] = rank_full
     return (xs[0], ns[0], full[0]) if single else (xs, ns, full)
 
 
@@ -100,6 +162,19 @@ def _tables(b_res: np.ndarray, jw: np.ndarray, radii: np.ndarray) -> tuple[np.nd
     return g, xs, ns, ps, hs, full
 
 
+def _rank3(jr: np.ndarray) -> np.ndarray:
+    """Whether each JR of a stack (N, 4, 3) has rank 3, decided at 1e-10 of its largest
+    entry as before (numpy's matrix_rank); a JR whose Gram matrix JR^T JR is well
+    conditioned (:func:`_closed_inverse`) has rank 3 without an SVD."""
+    _, ok = _closed_inverse(np.swapaxes(jr, 1, 2) @ jr)
+    rank3 = ok.copy()
+    if not np.all(ok):
+        hard = ~ok
+        tol = 1e-10 * np.abs(jr[hard]).max(axis=(1, 2))
+        rank3[hard] = np.linalg.matrix_rank(jr[hard], tol=tol) == 3
+    return rank3
+
+
 def pack(
     form: ModelForm,
     vehicle: Vehicle,
@@ -114,15 +189,17 @@ def pack(
 
 def pack_many(
     forms: list[ModelForm] | ModelForm,
-    vehicles: list[Vehicle],
+    vehicles: list[Vehicle] | VehicleArrays,
     surfaces: list[Surface],
     tables: list[np.ndarray] | None = None,
 ) -> np.ndarray:
     """Kernel parameter rows (N, :data:`.layout.KERNEL_PARAMS` size) for N vehicles at once
-    (the per-vehicle work is gathering their arrays; the tables of :func:`form_tables`,
-    stacked, are computed here for all of them if not given). ``forms`` is a list of
-    forms, or one form whose arrays carry the leading axis N (a model's ``form_many``)."""
-    n = len(vehicles)
+    (a list, or their :class:`~mecanum.vehicle.VehicleArrays` gathered once by the caller);
+    the tables of :func:`form_tables`, stacked, are computed here for all of them if not
+    given. ``forms`` is a list of forms, or one form whose arrays carry the leading axis N
+    (a model's ``form_many``)."""
+    va = stack_vehicles(vehicles)
+    n = len(va)
 
     def st(get) -> np.ndarray:
         return np.stack([np.asarray(get(k), dtype=float) for k in range(n)])
@@ -143,18 +220,17 @@ def pack_many(
     b = np.asarray(stacked.B, dtype=float)
     b_res = np.asarray(stacked.B_res, dtype=float)
     jw = np.asarray(stacked.Jw, dtype=float)
-    radii = st(lambda k: vehicles[k].radii_m)
-    loads = st(lambda k: vehicles[k].loads_N)
-    pos = st(lambda k: vehicles[k].positions_m)
-    d = st(lambda k: vehicles[k].roller_angles_rad)
-    hand = st(lambda k: vehicles[k].handedness)
+    radii = va.radii_m
+    loads = va.loads_N
+    pos = va.positions_m
+    d = va.roller_angles_rad
+    hand = va.handedness
     kk = np.array([s.rolling_K_s_per_m for s in surfaces], dtype=float)[:, None]
     f0 = np.array([s.rolling_F0 for s in surfaces], dtype=float)[:, None]
     g, xs, ns, ps, hs, full = tables if tables is not None else _tables(b_res, jw, radii)
     pr = loads * radii
     jr = radii[:, :, None] * jw
-    tol = 1e-10 * np.abs(jr).max(axis=(1, 2))
-    rank3 = np.linalg.matrix_rank(jr, tol=tol) == 3
+    rank3 = _rank3(jr)
     values = {
         "B": b,
         "B_res": b_res,
@@ -168,7 +244,7 @@ def pack_many(
         "a_ext": stacked.a_ext,
         "K": kk[:, 0],
         "F0": f0[:, 0],
-        "J1": st(lambda k: vehicles[k].spin_inertias_kgm2),
+        "J1": va.spin_inertias_kgm2,
         "cos_delta": np.cos(d),
         "s_sin_delta": hand * np.sin(d),
         # derived constants folded for the hot loop

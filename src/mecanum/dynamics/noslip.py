@@ -17,7 +17,7 @@ from collections.abc import Callable, Mapping
 import numpy as np
 
 from ..surface import Surface
-from ..vehicle import Vehicle
+from ..vehicle import Vehicle, stack_vehicles
 from . import contact, integrate
 from . import kernel as K
 from .layout import KERNEL_PARAMS, PackedRow
@@ -68,6 +68,7 @@ def no_slip_model(
     """A :class:`Model` of the no-slip family from its form builder
     ``builder(vehicle, external_force_body, **options) -> ModelForm`` and, optionally, its
     vectorised twin ``form_many(vehicles, external_forces (N, 3) | None, **options)``
+    (``vehicles`` a :class:`~mecanum.vehicle.VehicleArrays`)
     returning one stacked form (which the batch set-up then uses; it must give bitwise the
     builder's numbers)."""
 
@@ -100,8 +101,9 @@ def no_slip_model(
             pairs = [loaded(v, slope) for v in vehicles]
             vehs = [p[0] for p in pairs]
             f_ext = None if not slope else np.stack([p[1] for p in pairs])
-            stacked = form_many(vehs, f_ext, **dict(opts))
-            return pack_many(stacked, vehs, list(surfaces)), vehs
+            arrays = stack_vehicles(vehs)  # gathered once, for the form and the packing
+            stacked = form_many(arrays, f_ext, **dict(opts))
+            return pack_many(stacked, arrays, list(surfaces)), vehs
         made = [_vehicle_form(builder, v, slope, opts) for v in vehicles]
         vehs = [m[1] for m in made]
         return pack_many([m[0] for m in made], vehs, list(surfaces)), vehs
