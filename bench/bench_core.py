@@ -166,9 +166,12 @@ def bench_batch(surf) -> dict:
     t0 = time.perf_counter()
     params_loop = np.stack([prepare(v, surf, "exact", DT_S)[1] for v in vehicles])
     t_prepare_loop = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    params, _ = get_model("exact").prepare_batch(vehicles, [surf] * BATCH_N, DT_S)
-    t_prepare = time.perf_counter() - t0
+    prepare_times = []
+    for _ in range(3):  # best of 3: the first call also pays numpy's first-use costs
+        t0 = time.perf_counter()
+        params, _ = get_model("exact").prepare_batch(vehicles, [surf] * BATCH_N, DT_S)
+        prepare_times.append(time.perf_counter() - t0)
+    t_prepare = min(prepare_times)
     assert np.allclose(params, params_loop, rtol=1e-12, atol=1e-14)
     sched = TorqueSchedule.constant(torques)
     s0 = np.zeros((BATCH_N, 6))
@@ -188,8 +191,15 @@ def bench_batch(surf) -> dict:
         )
 
     kernel()
-    k_best, k_med = _best_and_median(kernel)
-    a_best, a_med = _best_and_median(api, repeats=2)
+    # interleaved, so that the kernel and the whole call see the same machine load
+    k_times, a_times = [], []
+    for _ in range(REPEATS):
+        for fn, times in ((kernel, k_times), (api, a_times)):
+            t0 = time.perf_counter()
+            fn()
+            times.append(time.perf_counter() - t0)
+    k_best, k_med = min(k_times), statistics.median(k_times)
+    a_best, a_med = min(a_times), statistics.median(a_times)
     work = BATCH_N * n_steps
     return {
         "vehicles": BATCH_N,
@@ -201,6 +211,8 @@ def bench_batch(surf) -> dict:
         "kernel_vehicle_steps_per_s": work / k_med,
         "simulate_batch_wall_s": {"best": a_best, "median": a_med},
         "simulate_batch_vehicle_steps_per_s": work / a_med,
+        # the whole call's cost beyond the kernel: set-up, gathering, the result object
+        "simulate_batch_beyond_kernel_s": a_med - k_med,
     }
 
 
@@ -251,7 +263,13 @@ def main() -> dict:
             "vehicle_steps_per_s": TARGET_VEHICLE_STEPS_PER_S,
             "kernel_meets_single_target": k_rate >= TARGET_SIM_S_PER_S,
             "simulate_meets_single_target": f_rate >= TARGET_SIM_S_PER_S,
-            "batch_meets_target": batch["kernel_vehicle_steps_per_s"] >= TARGET_VEHICLE_STEPS_PER_S,
+            "batch_meets_target": (
+                batch["simulate_batch_vehicle_steps_per_s"] >= TARGET_VEHICLE_STEPS_PER_S
+            ),
+            "blocked_kernel_vehicle_steps_per_s": TARGET_BLOCKED_KERNEL,
+            "blocked_kernel_meets_target": (
+                batch["kernel_vehicle_steps_per_s"] >= TARGET_BLOCKED_KERNEL
+            ),
         },
     }
     _print_table(res)
@@ -290,7 +308,8 @@ def _print_table(res: dict) -> None:
             "batch: simulate_batch (lazy results)",
             f"{b['simulate_batch_vehicle_steps_per_s']:.3g} veh-steps/s target "
             f"{TARGET_VEHICLE_STEPS_PER_S:.0e}",
-            f"(set-up of {b['vehicles']:,} vehicles {b['prepare_wall_s']:.2f} s batched, "
+            f"(beyond the kernel {b['simulate_batch_beyond_kernel_s']:.2f} s; set-up of "
+            f"{b['vehicles']:,} vehicles {b['prepare_wall_s']:.2f} s batched, "
             f"{b['prepare_one_by_one_wall_s']:.2f} s one by one)",
         ),
         (
@@ -309,8 +328,9 @@ def _print_table(res: dict) -> None:
     print(
         f"targets: single >= {res['targets']['sim_s_per_wall_s']:,.0f} sim-s/s: kernel "
         f"{res['targets']['kernel_meets_single_target']}, simulate "
-        f"{res['targets']['simulate_meets_single_target']}; batch "
-        f"{res['targets']['batch_meets_target']}"
+        f"{res['targets']['simulate_meets_single_target']}; batch simulate_batch "
+        f"{res['targets']['batch_meets_target']}, blocked kernel "
+        f"{res['targets']['blocked_kernel_meets_target']}"
     )
 
 

@@ -447,6 +447,17 @@ def _torques_block(t, knot_t, knot_m, lo, n, left, M):
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
+def _any_held(MODE, n):
+    """Whether a vehicle of the block has a stuck set loaded (MODE != 0): the block then
+    steps with :func:`_vector_step_held`. MODE changes only where the scalar kernel redid
+    a step, so this runs only then (not a test of the whole block every step)."""
+    for i in range(n):
+        if MODE[i] != 0.0:
+            return True
+    return False
+
+
+@nb.njit(cache=True, error_model="numpy", nogil=True)
 def _run_block(lo, hi, state0, t0, dt, n_steps, record_every, knot_t, knot_m, params, out, stuck):
     n = hi - lo
     W = np.zeros(_ROWS * BLOCK)  # the block's working set (see _RS..)
@@ -487,34 +498,44 @@ def _run_block(lo, hi, state0, t0, dt, n_steps, record_every, knot_t, knot_m, pa
             out[0, lo + i, j] = S[j, i]
     rec = 1
     count = 0
+    redo = np.empty(n, dtype=np.int64)  # this step's vehicles for the scalar kernel
+    any_held = _any_held(MODE, n)
     for step in range(n_steps):
         t = t0 + step * dt
         if varying:
             _torques_block(t, knot_t, knot_m, lo, n, False, MA)
             _torques_block(t + 0.5 * dt, knot_t, knot_m, lo, n, False, MB)
             _torques_block(t + dt, knot_t, knot_m, lo, n, True, MC)
-        if np.any(MODE != 0.0):  # a vehicle with a wheel at rest: the held modes' loop
+        if any_held:  # a vehicle with a wheel at rest: the held modes' loop
             _vector_step_held(n, dt, Q, W, O)
         else:
             _vector_step(n, dt, Q, W, O)
+        n_redo = 0
         for i in range(n):
-            held[i] = False
-            if flag[i] > 0.5:  # redo with the scalar kernel (events, redundant sets, fast turns)
-                for j in range(6):
-                    s_one[j] = S[j, i]
-                held[i] = K.rk4_step_events(
-                    s_one, t, dt, knot_t, knot_m, lo + i, params[lo + i], nxt
-                )[1]
-                for j in range(6):
-                    S[j, i] = nxt[j]
-                C[i] = math.cos(nxt[2])
-                Sn[i] = math.sin(nxt[2])
-                _load_mode(params[lo + i], S, i, SK, PM, HM, MODE)
-            else:
-                for j in range(6):
-                    S[j, i] = O2[_OS + j, i]
-                C[i] = O2[_OC, i]
-                Sn[i] = O2[_OSN, i]
+            if flag[i] > 0.5:
+                redo[n_redo] = i
+                n_redo += 1
+        # the flagged vehicles redone by the scalar kernel (events, redundant sets, fast
+        # turns) from the step's start, their results written over the vector loop's in O
+        for r in range(n_redo):
+            i = redo[r]
+            for j in range(6):
+                s_one[j] = S[j, i]
+            res = K.rk4_step_events(s_one, t, dt, knot_t, knot_m, lo + i, params[lo + i], nxt)
+            held[i] = res[1]
+            for j in range(6):
+                O2[_OS + j, i] = nxt[j]
+            O2[_OC, i] = math.cos(nxt[2])
+            O2[_OSN, i] = math.sin(nxt[2])
+        # every vehicle's new state in one copy of whole rows (a vectorised loop: no test
+        # per vehicle)
+        S[:, :n] = O2[_OS : _OS + 6, :n]
+        C[:n] = O2[_OC, :n]
+        Sn[:n] = O2[_OSN, :n]
+        if n_redo:
+            for r in range(n_redo):
+                _load_mode(params[lo + redo[r]], S, redo[r], SK, PM, HM, MODE)
+            any_held = _any_held(MODE, n)
         count += 1
         if count == record_every:
             count = 0
@@ -523,6 +544,8 @@ def _run_block(lo, hi, state0, t0, dt, n_steps, record_every, knot_t, knot_m, pa
                     out[rec, lo + i, j] = S[j, i]
                 stuck[rec - 1, lo + i] = held[i]
             rec += 1
+        for r in range(n_redo):
+            held[redo[r]] = False
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy", nogil=True)
