@@ -128,7 +128,10 @@ def run_batch(
         fn, family = K.rk4_batch_parallel, "threaded"
     else:
         fn, family = K.rk4_batch_serial, "serial"
-    announce_compile(family, fn, K.outputs_block, K.is_stuck)
+    # only the kernel, which every caller compiles here: the derived outputs and the
+    # initial-stuck test are compiled when first needed, which a batch may never do (listing
+    # them made a warm batch run announce a compile it did not do)
+    announce_compile(family, fn)
     return call_batch_kernel(fn, state0, t0, dt, n_steps, record_every, knot_t, knot_m, params)
 
 

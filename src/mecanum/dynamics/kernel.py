@@ -771,7 +771,11 @@ def rk4_batch_parallel(state0, t0, dt, n_steps, record_every, knot_t, knot_m, pa
     (n_steps // record_every + 1, N, 6); ``stuck[r, k]`` says whether the step that ended at
     record r + 1 held vehicle k at rest (all four wheels stuck)."""
     for k in nb.prange(state0.shape[0]):
-        _run_one(k, state0, t0, dt, n_steps, record_every, knot_t, knot_m, params, out, stuck)
+        # prange's index is unsigned: as int64 the threads call the very _run_one the serial
+        # loop compiles (a uint64 index compiled and linked the whole step a second time)
+        _run_one(
+            np.int64(k), state0, t0, dt, n_steps, record_every, knot_t, knot_m, params, out, stuck
+        )
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
