@@ -28,6 +28,7 @@ from .trajectory import (
     Trajectory,
     steady_value,
     time_to_fraction,
+    with_states,
 )
 from .validity import warn_validity
 from .vehicle import Vehicle, vehicle_preset
@@ -229,8 +230,11 @@ def simulate(
             spec, drive, s0, params[None], dt_s, n_steps, record_every, period, method, rtol, atol
         )
         states, stuck, torques = states[:, 0], stuck[:, 0], torques[:, 0]
-    traj = build_trajectory(
-        t, states, torques, stuck, prep.params, prep.vehicle, surface, model, dt_s, method, meta
+    traj = with_states(
+        build_trajectory(
+            t, states, torques, stuck, prep.params, prep.vehicle, surface, model, dt_s, method, meta
+        ),
+        states,  # this call's own integrator output: the validity check reads it as it is
     )
     if check_validity:
         warn_validity(traj.validity(adhesion=False))

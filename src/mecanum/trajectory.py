@@ -64,7 +64,15 @@ class Trajectory:
 
     @property
     def states(self) -> np.ndarray:
-        """The full recorded state (n, n_state) of the model."""
+        """The full recorded state (n, n_state) of the model (a new array at every read)."""
+        return self._states.copy()
+
+    @functools.cached_property
+    def _states(self) -> np.ndarray:
+        """The full recorded state (n, n_state), C-contiguous, made once and never handed
+        out (the derived signals and the validity check read it): the integrator's own
+        array when :func:`with_states` gave it, else pose, twist and extra states side by
+        side (a concatenation of a long run costs more than the validity check itself)."""
         parts = [self.pose, self.twist]
         if self.extra_states is not None:
             parts.append(self.extra_states)
@@ -84,7 +92,7 @@ class Trajectory:
     @functools.cached_property
     def _derived(self) -> dict[str, np.ndarray]:
         return self.model_spec.derived(
-            self.states, self.torques, self.stuck, self.params, self.vehicle, self.surface
+            self._states, self.torques, self.stuck, self.params, self.vehicle, self.surface
         )
 
     @functools.cached_property
@@ -97,7 +105,7 @@ class Trajectory:
             use = self.adhesion_use
             over = np.any(use > 1.0, axis=1)
             return float(np.max(use)), (int(np.argmax(over)) if np.any(over) else None)
-        return fn(self.states, self.torques, self.stuck, self.params, self.vehicle, self.surface)
+        return fn(self._states, self.torques, self.stuck, self.params, self.vehicle, self.surface)
 
     @property
     def accel(self) -> np.ndarray:
@@ -397,6 +405,16 @@ class Trajectory:
         from .display import html
 
         return html(self)
+
+
+def with_states(traj: Trajectory, states: np.ndarray) -> Trajectory:
+    """``traj`` with its internal full-state array set to ``states`` (n, n_state): the array
+    its pose, twist and extra states were copied from, which the caller owns and no longer
+    changes (a fresh integrator result). Saves the concatenation when the validity check or
+    a derived signal reads the states; ``traj.states`` still hands out copies."""
+    # what functools.cached_property itself does on this frozen dataclass
+    traj.__dict__["_states"] = np.ascontiguousarray(states, dtype=float)
+    return traj
 
 
 def stick_slip_transitions(
