@@ -441,16 +441,11 @@ def test_diagonal_pattern_at_45_deg(paper_vehicle, concrete):
         np.testing.assert_allclose(tr.wheel_rates[:, [0, 3]], 0.0, atol=1e-10)
 
 
-def test_batched_preparation_gives_bitwise_the_rows_of_one_by_one():
-    """The vectorised set-up of simulate_batch (exact.form_many, Model.prepare_batch) packs
-    exactly the rows that preparing each vehicle alone packs: distinct masses, inertias,
-    per-wheel roller angles and layouts."""
+def _random_vehicles(rng: np.random.Generator, n: int) -> list:
+    """n vehicles with distinct masses, inertias, layouts and per-wheel roller angles."""
     import mecanum as mc
-    from mecanum.dynamics import get_model
-    from mecanum.dynamics.exact import form, form_many
 
-    rng = np.random.default_rng(7)
-    vehicles = [
+    return [
         mc.make_vehicle(
             mass_kg=rng.uniform(4, 30),
             wheel_radius_m=rng.uniform(0.03, 0.1),
@@ -460,8 +455,20 @@ def test_batched_preparation_gives_bitwise_the_rows_of_one_by_one():
             wheel_spin_inertia_kgm2=rng.uniform(1e-4, 3e-3, 4),
             roller_angle_rad=np.radians(rng.uniform(20, 70, 4)),
         )
-        for _ in range(37)
+        for _ in range(n)
     ]
+
+
+def test_batched_preparation_gives_bitwise_the_rows_of_one_by_one():
+    """The vectorised set-up of simulate_batch (exact.form_many, Model.prepare_batch) packs
+    exactly the rows that preparing each vehicle alone packs: distinct masses, inertias,
+    per-wheel roller angles and layouts."""
+    import mecanum as mc
+    from mecanum.dynamics import get_model
+    from mecanum.dynamics.exact import form, form_many
+
+    rng = np.random.default_rng(7)
+    vehicles = _random_vehicles(rng, 37)
     floors = [mc.surface_preset(rng.choice(["concrete", "wood", "marble"])) for _ in vehicles]
     stacked = form_many(vehicles)
     for k, v in enumerate(vehicles):
@@ -479,23 +486,11 @@ def test_stick_slip_tables_match_numpy_pseudo_inverses():
     elsewhere) against numpy's pinv and matrix_rank of each G_SS, for generic vehicles and
     for the singular cases: omni wheels (0 deg, rank-2 J), one side at 0 deg, the printed
     model's rank-2 torque map."""
-    import mecanum as mc
     from mecanum.dynamics.layout import KERNEL_PARAMS
     from mecanum.dynamics.model import mode_tables
 
     rng = np.random.default_rng(5)
-    vehicles = [
-        mc.make_vehicle(
-            mass_kg=rng.uniform(4, 30),
-            wheel_radius_m=rng.uniform(0.03, 0.1),
-            half_wheelbase_m=rng.uniform(0.1, 0.5),
-            half_track_m=rng.uniform(0.1, 0.4),
-            yaw_inertia_kgm2=rng.uniform(0.2, 3.0),
-            wheel_spin_inertia_kgm2=rng.uniform(1e-4, 3e-3, 4),
-            roller_angle_rad=np.radians(rng.uniform(20, 70, 4)),
-        )
-        for _ in range(6)
-    ]
+    vehicles = _random_vehicles(rng, 6)
     vehicles += [paper_table_1(0.0), paper_table_1(np.array([0.0, 45.0, 0.0, 45.0]))]
     rows = [prepare(v, CONCRETE, "exact", 1e-3)[1] for v in vehicles]
     rows.append(prepare(paper_table_1(), CONCRETE, "paper", 1e-3)[1])

@@ -19,8 +19,9 @@ def register(app: typer.Typer) -> None:
             bool,
             typer.Option(
                 help="Quick look: 3 roller angles on concrete, a 10 s tracking run, only the "
-                "paper's figures, no wheel-slip or MuJoCo section (under a third of the full "
-                "run's time, warm)."
+                "paper's figures, no wheel-slip or MuJoCo section (measured on 2 cores: about "
+                "0.3-0.35 of the full run's time warm, 0.45 cold, when both pay the one-time "
+                "compilation)."
             ),
         ] = False,
         workers: Annotated[
