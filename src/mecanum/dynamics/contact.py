@@ -95,14 +95,15 @@ def _contact_pass(torques, held, lo, hi, jw, j1, r_cos, cos_d, s_sin_d, lim_lon,
             use[j, i] = math.sqrt(u * u + w * w)
 
 
-def _outputs(n: int) -> tuple[np.ndarray, ...]:
+@nb.njit(cache=True, error_model="numpy", nogil=True)
+def _outputs(n):
     """Result arrays of n samples for the two passes (rates, resistance, accel, stuck
-    wheels, contact force, adhesion use)."""
+    wheels, contact force, adhesion use): a whole run's, or one block's scratch."""
     return (
         np.empty((n, 4)),
         np.empty((n, 4)),
         np.empty((n, 3)),
-        np.empty((n, 4), dtype=bool),  # outputs_block writes every flag
+        np.empty((n, 4), dtype=np.bool_),  # outputs_block writes every flag
         np.empty((n, 4, 2)),
         np.empty((n, 4)),
     )
@@ -129,6 +130,26 @@ def _law_arrays(params: PackedRow, vehicle: Vehicle, surface: Surface) -> tuple[
     )
 
 
+def _pass_inputs(
+    states: np.ndarray,
+    torques: np.ndarray,
+    stuck: np.ndarray,
+    params: PackedRow,
+    vehicle: Vehicle,
+    surface: Surface,
+) -> tuple[np.ndarray, ...]:
+    """The arguments of the two compiled passes, in one layout each (one compiled
+    specialisation): states, torques (C-contiguous float), the held flags (bool), the
+    parameter row, then :func:`_law_arrays`."""
+    return (
+        np.ascontiguousarray(states, dtype=float),
+        np.ascontiguousarray(torques, dtype=float),
+        np.ascontiguousarray(stuck, dtype=np.bool_),
+        params.row,
+        *_law_arrays(params, vehicle, surface),
+    )
+
+
 @nb.njit(cache=True, error_model="numpy", nogil=True)
 def _extent_pass(states, torques, held, row, jw, j1, r_cos, cos_d, s_sin_d, lim_lon, lim_lat):
     """(max adhesion use, first sample with use > 1 or -1) of a run, block by block
@@ -136,14 +157,7 @@ def _extent_pass(states, torques, held, row, jw, j1, r_cos, cos_d, s_sin_d, lim_
     :func:`derived_signals`, nothing of length n kept). NaN if any use is NaN (as np.max)."""
     n = states.shape[0]
     m = min(n, EXTENT_BLOCK)
-    out = (
-        np.empty((m, 4)),
-        np.empty((m, 4)),
-        np.empty((m, 3)),
-        np.empty((m, 4), dtype=np.bool_),
-        np.empty((m, 4, 2)),
-        np.empty((m, 4)),
-    )
+    out = _outputs(m)
     use = out[5]
     top = -math.inf
     nan = False
@@ -175,13 +189,7 @@ def adhesion_extent(
     """(max adhesion use, index of the first sample where it exceeds 1, or None) of the
     run :func:`derived_signals` describes, without its arrays: what a run's validity
     check needs (the arrays are made when a signal is first read)."""
-    top, first = _extent_pass(
-        np.ascontiguousarray(states, dtype=float),
-        np.ascontiguousarray(torques, dtype=float),
-        np.ascontiguousarray(stuck, dtype=np.bool_),
-        params.row,
-        *_law_arrays(params, vehicle, surface),
-    )
+    top, first = _extent_pass(*_pass_inputs(states, torques, stuck, params, vehicle, surface))
     return float(top), (None if first < 0 else int(first))
 
 
@@ -196,13 +204,13 @@ def derived_signals(
     """Wheel rates, resistance (the holding moment for a stuck wheel), accelerations,
     per-wheel stuck flags, contact forces and adhesion use along a recorded run of one
     vehicle (states (n, 6), torques (n, 4), stuck (n,) vehicle held at rest)."""
+    states, torques, held, row, *law = _pass_inputs(
+        states, torques, stuck, params, vehicle, surface
+    )
     n = states.shape[0]
-    states = np.ascontiguousarray(states, dtype=float)
-    torques = np.ascontiguousarray(torques, dtype=float)
     out = _outputs(n)
-    K.outputs_block(states, torques, params.row, 0, n, *out[:4])
-    held = np.ascontiguousarray(stuck, dtype=np.bool_)
-    _contact_pass(torques, held, 0, n, *_law_arrays(params, vehicle, surface), out)
+    K.outputs_block(states, torques, row, 0, n, *out[:4])
+    _contact_pass(torques, held, 0, n, *law, out)
     rates, mres, accel, wheels_stuck, force, use = out
     return {
         "accel": accel,
