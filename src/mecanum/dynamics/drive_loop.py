@@ -37,7 +37,7 @@ import math
 import numba as nb
 import numpy as np
 
-from .kernel import JR0, R0, _torques4_side, rk4_step_events
+from .kernel import R0, _torques4_side, _v, rk4_step_events
 from .slip_kernel import WORKSPACE_SIZE, slip_step
 
 MODE_TORQUE = 0
@@ -223,39 +223,44 @@ def _record_energy(rec, cur, acc, current, e_elec):
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+def _noslip_rate(p, i, vx, vy, om):
+    """Rate of wheel i [rad/s] of a no-slip model from the body twist: its rolling speed
+    (the kernel's JR row) over its radius."""
+    return _v(p, i, vx, vy, om) / p[R0 + i]
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
 def _noslip_rates(s, p, rates):
+    """The four wheel rates [rad/s] at state s (6,) into rates (4,)."""
     for i in range(4):
-        j = JR0 + 3 * i
-        rates[i] = (p[j] * s[3] + p[j + 1] * s[4] + p[j + 2] * s[5]) / p[R0 + i]
+        rates[i] = _noslip_rate(p, i, s[3], s[4], s[5])
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+def _fresh(n, every_step, pi, n_sub):
+    """Whether step n (re)computes the torque command: the first step, every step of a
+    torque schedule, every control instant of the PI modes."""
+    return n == 0 or every_step or (pi and n % n_sub == 0)
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
 def _step_torques(
-    n, t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat, scale, every_step, n_sub, m,
-    sat, knot_m,
+    fresh, n, t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat, scale, m, sat, knot_m,
 ):  # fmt: skip
     """The torques m (4,) held over step n (also into the one-knot schedule knot_m) and
-    their clip flags sat (4,): the command is (re)computed at the first step, every step of
-    a torque schedule and every control instant of the PI modes, then clipped by the motor
-    at the step's starting rates (a PI output already was, at these very rates). Without a
-    motor a command held from an earlier step is left as it is (the clip would not change
-    it). The loops call it only in the steps where it can change the torques, with flags
-    formed before the loop (measured: the test inside it, every step, cost a constant
-    torque run without a motor ~50 ns per step, a quarter of the model step). Returns the
-    twist scale."""
-    pi = c[C_MODE] != MODE_TORQUE
-    fresh = n == 0 or every_step or (pi and n % n_sub == 0)
+    their clip flags sat (4,): the command is (re)computed when the step is ``fresh``
+    (:func:`_fresh`), then clipped by the motor at the step's starting rates (a PI output
+    already was, at these very rates). Without a motor a command held from an earlier step
+    is left as it is (the clip would not change it), so the loops call this only when the
+    step is fresh or a motor clips (measured: calling it every step cost a constant torque
+    run without a motor ~50 ns per step, a quarter of the model step). Returns the twist
+    scale."""
     if fresh:
         scale = _control(
             t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat, scale,
             n == 0 or cmd_t.shape[0] > 1,
         )  # fmt: skip
-    if fresh and pi:
-        for i in range(4):
-            m[i] = mcmd[i]
-            sat[i] = csat[i]
-            knot_m[0, 0, i] = m[i]
-    elif c[C_MOTOR] > 0.5:
+    if c[C_MOTOR] > 0.5 and not (fresh and c[C_MODE] != MODE_TORQUE):
         for i in range(4):
             m[i], sat[i] = clip_torque(mcmd[i], rates[i], c)
             sat[i] = sat[i] or csat[i]  # a PI output clipped at its instant stays flagged
@@ -315,10 +320,11 @@ def drive_loop_noslip(
     k0 = np.int64(0)
     for n in range(n_steps):
         t = n * dt
-        if n == 0 or every_step or motor or (pi and n % n_sub == 0):
+        fresh = _fresh(n, every_step, pi, n_sub)
+        if fresh or motor:
             scale = _step_torques(
-                n, t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat, scale,
-                every_step, n_sub, m, sat, knot_m,
+                fresh, n, t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat, scale, m,
+                sat, knot_m,
             )  # fmt: skip
         held = rk4_step_events(s, t, dt, knot_t, knot_m, k0, p, nxt)[1]
         if n == 0:
@@ -385,10 +391,11 @@ def drive_loop_slip(
         t = n * dt
         for i in range(4):
             rates[i] = s[6 + i]
-        if n == 0 or every_step or motor or (pi and n % n_sub == 0):
+        fresh = _fresh(n, every_step, pi, n_sub)
+        if fresh or motor:
             scale = _step_torques(
-                n, t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat, scale,
-                every_step, n_sub, m, sat, knot_m,
+                fresh, n, t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat, scale, m,
+                sat, knot_m,
             )  # fmt: skip
         slip_step(s, t, dt, knot_t, knot_m, k0, p, nxt, held4, ws)
         if n == 0:
@@ -428,10 +435,7 @@ def derive(states, torques, record_every, dt, p, c, rates, current, e_elec, acc)
             if slip:
                 rates[k, i] = states[k, 6 + i]
             else:
-                j = JR0 + 3 * i
-                rates[k, i] = (
-                    p[j] * states[k, 3] + p[j + 1] * states[k, 4] + p[j + 2] * states[k, 5]
-                ) / p[R0 + i]
+                rates[k, i] = _noslip_rate(p, i, states[k, 3], states[k, 4], states[k, 5])
     if record_every != 1:
         return
     # wheel by wheel with the sums in registers (through acc, every row waited for the
