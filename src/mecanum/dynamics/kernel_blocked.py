@@ -528,10 +528,14 @@ def _run_block(lo, hi, state0, t0, dt, n_steps, record_every, knot_t, knot_m, pa
             O2[_OC, i] = math.cos(nxt[2])
             O2[_OSN, i] = math.sin(nxt[2])
         # every vehicle's new state in one copy of whole rows (a vectorised loop: no test
-        # per vehicle)
-        S[:, :n] = O2[_OS : _OS + 6, :n]
-        C[:n] = O2[_OC, :n]
-        Sn[:n] = O2[_OSN, :n]
+        # per vehicle); element loops, not slice assignments, which would compile numba's
+        # shape-mismatch error path as well (as in the tracking loop)
+        for j in range(6):
+            for i in range(n):
+                S[j, i] = O2[_OS + j, i]
+        for i in range(n):
+            C[i] = O2[_OC, i]
+            Sn[i] = O2[_OSN, i]
         if n_redo:
             for r in range(n_redo):
                 _load_mode(params[lo + redo[r]], S, redo[r], SK, PM, HM, MODE)
