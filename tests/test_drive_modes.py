@@ -352,3 +352,23 @@ def test_a_sweep_refuses_a_drive_train_it_would_not_run(tmp_path) -> None:
     sc = parse_scenario({"duration_s": 1.0, "motor": motor})
     with pytest.raises(UserInputError, match="no drive train"):
         check_scenario(sc, "sweep.toml")
+
+
+def test_drive_loop_passes_no_literal_to_the_model_steps():
+    """A literal vehicle row (0) would compile a second specialisation of the whole model
+    step beside the one the plain runs use (seconds of cold start per model)."""
+    from numba.core import types
+
+    from mecanum.dynamics import kernel as K
+    from mecanum.dynamics import slip_kernel as SK
+
+    veh = mc.paper_table_1()
+    for model in ("exact", "slip"):
+        cmd = DriveCommand.constant("wheel_velocity", [5.0] * 4, motor=GEAR_MOTOR)
+        simulate_drive(veh, CONCRETE, cmd, 0.01, 1e-3, model=model, check_validity=False)
+    for fn in (K.rk4_step_events, SK.slip_step):
+        # compiled in this process, or loaded: then the signatures of its cache index
+        sigs = list(fn.signatures) + [key[0] for key in fn._cache._cache_file._load_index()]
+        assert sigs, fn
+        for sig in sigs:
+            assert not any(isinstance(a, types.Literal) for a in sig), (fn, sig)
