@@ -37,7 +37,7 @@ import math
 import numba as nb
 import numpy as np
 
-from .kernel import R0, _torques4_side, _v, rk4_step_events
+from .kernel import R0, _torques4_side, _v, rk4_step_events, schedule
 from .slip_kernel import WORKSPACE_SIZE, slip_step
 
 MODE_TORQUE = 0
@@ -121,7 +121,7 @@ def _control(t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat, scale, e
     kinematics per control instant; the same numbers)."""
     mode = c[C_MODE]
     if mode == MODE_TORQUE:
-        a0, a1, a2, a3 = _torques4_side(t + 0.5 * dt, cmd_t, cmd_v, 0, False)
+        a0, a1, a2, a3 = _torques4_side(t + 0.5 * dt, schedule(cmd_t, cmd_v), 0, False)
         mcmd[0], mcmd[1], mcmd[2], mcmd[3] = a0, a1, a2, a3
         for i in range(4):
             wcmd[i] = np.nan
@@ -137,7 +137,7 @@ def _command_speeds(t, c, cmd_t, cmd_v, wcmd):
     """The commanded wheel speeds at t (twist mode: inverse kinematics, scaled together at
     the wheel limit) written to wcmd; returns the twist scale."""
     mode = c[C_MODE]
-    a0, a1, a2, a3 = _torques4_side(t, cmd_t, cmd_v, 0, False)
+    a0, a1, a2, a3 = _torques4_side(t, schedule(cmd_t, cmd_v), 0, False)
     scale = 1.0
     if mode == MODE_TWIST:
         top = 0.0

@@ -51,6 +51,7 @@ import numba as nb
 import numpy as np
 
 from .layout import KERNEL_PARAMS as _L
+from .pointers import data_pointer
 from .resistance import rolling_moment
 
 # ---- parameter row offsets (generated from the one declaration in :mod:`.layout`) ------
@@ -95,11 +96,22 @@ MAX_EVENTS = 16
 NULL_TOL = 1e-12
 
 
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+def schedule(knot_t, knot_m):
+    """The torque schedule knot_t (K,) [s], knot_m (1 or N, K, 4) [N m] (both C-contiguous)
+    as the tuple of plain values the step functions take: (pointer to knot_t, pointer to
+    knot_m, K, rows of knot_m). Binding a pointer costs nothing, binding an array a
+    reference count (:mod:`.pointers`); the arrays must outlive the tuple."""
+    return data_pointer(knot_t), data_pointer(knot_m), knot_t.shape[0], knot_m.shape[0]
+
+
 @nb.njit(cache=True, error_model="numpy", nogil=True)
-def _torques_knots(t, knot_t, knot_m, kk, left):
+def _torques_knots(t, sched, kk, left):
     """:func:`_torques4_side` for a schedule with more than one knot (a call, not inlined:
     the searchsorted is rare work and much IR)."""
-    n = knot_t.shape[0]
+    n = sched[2]
+    knot_t = nb.carray(sched[0], n)
+    m = sched[1]
     if t < knot_t[0] or (t == knot_t[0] and not left):
         j = 0
         w = 0.0
@@ -115,50 +127,55 @@ def _torques_knots(t, knot_t, knot_m, kk, left):
         t0 = knot_t[j]
         t1 = knot_t[j + 1]
         w = (t - t0) / (t1 - t0) if t1 > t0 else 1.0
+    b = 4 * (n * kk + j)  # knot j of schedule row kk
     if w == 0.0:
-        return knot_m[kk, j, 0], knot_m[kk, j, 1], knot_m[kk, j, 2], knot_m[kk, j, 3]
+        return m[b], m[b + 1], m[b + 2], m[b + 3]
     u = 1.0 - w
     return (
-        u * knot_m[kk, j, 0] + w * knot_m[kk, j + 1, 0],
-        u * knot_m[kk, j, 1] + w * knot_m[kk, j + 1, 1],
-        u * knot_m[kk, j, 2] + w * knot_m[kk, j + 1, 2],
-        u * knot_m[kk, j, 3] + w * knot_m[kk, j + 1, 3],
+        u * m[b] + w * m[b + 4],
+        u * m[b + 1] + w * m[b + 5],
+        u * m[b + 2] + w * m[b + 6],
+        u * m[b + 3] + w * m[b + 7],
     )
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
-def _torques4_side(t, knot_t, knot_m, k, left):
-    """Piecewise-linear torque schedule of vehicle k at time t (held outside the knots),
-    as a 4-tuple [N m]. At a repeated knot time (a step) ``left`` picks the value before
-    the step (for the end of an integration step), otherwise the value after it.
-    Constant torques (one knot) inline; a schedule with knots by :func:`_torques_knots`."""
-    kk = k if knot_m.shape[0] > 1 else 0
-    if knot_t.shape[0] == 1:
-        return knot_m[kk, 0, 0], knot_m[kk, 0, 1], knot_m[kk, 0, 2], knot_m[kk, 0, 3]
-    return _torques_knots(t, knot_t, knot_m, kk, left)
+def _torques4_side(t, sched, k, left):
+    """Piecewise-linear torque schedule ``sched`` (:func:`schedule`) of vehicle k at time t
+    (held outside the knots), as a 4-tuple [N m]. At a repeated knot time (a step)
+    ``left`` picks the value before the step (for the end of an integration step),
+    otherwise the value after it. Constant torques (one knot) inline; a schedule with
+    knots by :func:`_torques_knots`."""
+    kk = k if sched[3] > 1 else 0
+    if sched[2] == 1:
+        m = sched[1]
+        b = 4 * kk
+        return m[b], m[b + 1], m[b + 2], m[b + 3]
+    return _torques_knots(t, sched, kk, left)
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
-def _torques4(t, knot_t, knot_m, k):
+def _torques4(t, sched, k):
     """Torques at t, right-continuous at a step (the value that starts there)."""
-    return _torques4_side(t, knot_t, knot_m, k, False)
+    return _torques4_side(t, sched, k, False)
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
 def schedule_values(t, knot_t, knot_m, out):
     """Torques of every schedule at the times t (n,), right-continuous at a step as the
     integrator sees them; ``out`` has shape (knot_m.shape[0], n, 4)."""
+    sched = schedule(knot_t, knot_m)
     for k in range(knot_m.shape[0]):
         for j in range(t.shape[0]):
             out[k, j, 0], out[k, j, 1], out[k, j, 2], out[k, j, 3] = _torques4_side(
-                t[j], knot_t, knot_m, k, False
+                t[j], sched, k, False
             )
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
 def torque_at_side(t, knot_t, knot_m, k, left, out):
     """As :func:`_torques4_side`, written into ``out`` (4,)."""
-    out[0], out[1], out[2], out[3] = _torques4_side(t, knot_t, knot_m, k, left)
+    out[0], out[1], out[2], out[3] = _torques4_side(t, schedule(knot_t, knot_m), k, left)
 
 
 #: Largest angle [rad] for which :func:`rotate_small` uses its Taylor series (to d^10 the
@@ -430,21 +447,21 @@ def _mode(p, vx, vy, om, bm0, bm1, bm2):
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
-def _sub_mode(p, x, y, ps, vx, vy, om, t, tau, knot_t, knot_m, k, smask, s0, s1, s2, s3):
+def _sub_mode(p, x, y, ps, vx, vy, om, t, tau, sched, k, smask, s0, s1, s2, s3):
     """One fixed-mode RK4 step of length tau from t; returns the new state (6-tuple).
     Stuck set ``smask`` (0: every wheel rolls), Coulomb signs s0..s3 of the others."""
     h = 0.5 * tau
-    m0, m1, m2, m3 = _torques4(t, knot_t, knot_m, k)
+    m0, m1, m2, m3 = _torques4(t, sched, k)
     d0, d1, d2 = _drive(p, m0, m1, m2, m3)
     c0 = math.cos(ps)
     sn0 = math.sin(ps)
-    varying = knot_t.shape[0] > 1
+    varying = sched[2] > 1
     # stage 1
     a3, a4, a5 = _acc_mode(p, vx, vy, om, d0, d1, d2, smask, s0, s1, s2, s3)
     a0 = vx * c0 - vy * sn0
     a1 = vx * sn0 + vy * c0
     if varying:  # time-varying torques: drive term at the mid and end times
-        m0, m1, m2, m3 = _torques4(t + h, knot_t, knot_m, k)
+        m0, m1, m2, m3 = _torques4(t + h, sched, k)
         d0, d1, d2 = _drive(p, m0, m1, m2, m3)
     # stage 2
     bvx = vx + h * a3
@@ -464,7 +481,7 @@ def _sub_mode(p, x, y, ps, vx, vy, om, t, tau, knot_t, knot_m, k, smask, s0, s1,
     cx1 = cvx * sc + cvy * cc
     if varying:
         # end of the step: the value just before t + tau (a step there belongs to the next)
-        m0, m1, m2, m3 = _torques4_side(t + tau, knot_t, knot_m, k, True)
+        m0, m1, m2, m3 = _torques4_side(t + tau, sched, k, True)
         d0, d1, d2 = _drive(p, m0, m1, m2, m3)
     # stage 4
     dvx = vx + tau * c3
@@ -486,15 +503,15 @@ def _sub_mode(p, x, y, ps, vx, vy, om, t, tau, knot_t, knot_m, k, smask, s0, s1,
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
-def _sub(p, x, y, ps, vx, vy, om, t, tau, knot_t, knot_m, k, smask, s0, s1, s2, s3):
+def _sub(p, x, y, ps, vx, vy, om, t, tau, sched, k, smask, s0, s1, s2, s3):
     """One fixed-mode RK4 step of length tau from t; returns the new state (6-tuple)."""
     if smask == 15 and p[IRANK] > 0.5:  # all four stuck: JR nu = 0, JR of rank 3: nu = 0
         return x, y, ps, 0.0, 0.0, 0.0
-    return _sub_mode(p, x, y, ps, vx, vy, om, t, tau, knot_t, knot_m, k, smask, s0, s1, s2, s3)
+    return _sub_mode(p, x, y, ps, vx, vy, om, t, tau, sched, k, smask, s0, s1, s2, s3)
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
-def _event(p, vx, vy, om, t_end, knot_t, knot_m, k, smask, cand, s0, s1, s2, s3):
+def _event(p, vx, vy, om, t_end, sched, k, smask, cand, s0, s1, s2, s3):
     """True if the mode stopped holding by the end of a fixed-mode step: a rolling wheel
     crossed zero speed (one that started at rest and rolls off: moved against its sign by
     more than VZERO), or the stuck wheels' holding margin turned negative."""
@@ -508,7 +525,7 @@ def _event(p, vx, vy, om, t_end, knot_t, knot_m, k, smask, cand, s0, s1, s2, s3)
                 return True
     if smask == 0:
         return False
-    m0, m1, m2, m3 = _torques4_side(t_end, knot_t, knot_m, k, True)
+    m0, m1, m2, m3 = _torques4_side(t_end, sched, k, True)
     bm0, bm1, bm2 = _drive(p, m0, m1, m2, m3)
     a0, a1, a2 = _afree(p, vx, vy, om, bm0, bm1, bm2, smask, s0, s1, s2, s3)
     if p[SM0 + smask] > 0.5:  # unique holding moments: no null space to move along
@@ -529,7 +546,7 @@ _event_inline = nb.njit(cache=True, inline="always", error_model="numpy", nogil=
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
-def _step_one_mode(p, x, y, ps, vx, vy, om, t, dt, knot_t, knot_m, k):
+def _step_one_mode(p, x, y, ps, vx, vy, om, t, dt, sched, k):
     """The common step: the mode at its start (every wheel rolling, or a stuck set whose
     holding moments are unique and within their bounds) holds to its end, with no event
     inside. Returns (new state, True), or (anything, False) when the step needs the event
@@ -551,13 +568,13 @@ def _step_one_mode(p, x, y, ps, vx, vy, om, t, dt, knot_t, knot_m, k):
     if cand != 0:  # wheels at rest: they must form a full-rank set that holds now
         if p[SM0 + cand] < 0.5:  # redundant or inconsistent stuck set: the general path
             return (x, y, ps, vx, vy, om), False
-        m0, m1, m2, m3 = _torques4(t, knot_t, knot_m, k)
+        m0, m1, m2, m3 = _torques4(t, sched, k)
         bm0, bm1, bm2 = _drive(p, m0, m1, m2, m3)
         a0, a1, a2 = _afree(p, vx, vy, om, bm0, bm1, bm2, cand, s0, s1, s2, s3)
         if _margin_simple(p, cand, a0, a1, a2) < 0.0:  # a wheel breaks loose now
             return (x, y, ps, vx, vy, om), False
     # one call site of the inlined stage function (compile time: its IR once)
-    nx = _sub_mode_inline(p, x, y, ps, vx, vy, om, t, dt, knot_t, knot_m, k, cand, s0, s1, s2, s3)
+    nx = _sub_mode_inline(p, x, y, ps, vx, vy, om, t, dt, sched, k, cand, s0, s1, s2, s3)
     if cand == 0:  # every wheel rolls: the signs must hold to the end
         ok = (
             s0 * _v(p, 0, nx[3], nx[4], nx[5]) >= 0.0
@@ -566,7 +583,7 @@ def _step_one_mode(p, x, y, ps, vx, vy, om, t, dt, knot_t, knot_m, k):
             and s3 * _v(p, 3, nx[3], nx[4], nx[5]) >= 0.0
         )
         return nx, ok
-    if _event_inline(p, nx[3], nx[4], nx[5], t + dt, knot_t, knot_m, k, cand, cand, s0, s1, s2, s3):
+    if _event_inline(p, nx[3], nx[4], nx[5], t + dt, sched, k, cand, cand, s0, s1, s2, s3):
         return nx, False
     # every wheel at rest at the end: the general path decides whether it is held there
     rest = True
@@ -582,15 +599,18 @@ def rk4_step_events(s, t, dt, knot_t, knot_m, k, p, out):
     located inside the step (module docstring); writes the new state to ``out``. Returns
     the number of events handled, and whether the vehicle is held at rest at the end of
     the step (all four wheels stuck; its twist is then exactly zero)."""
-    nx, ok = _step_one_mode(p, s[0], s[1], s[2], s[3], s[4], s[5], t, dt, knot_t, knot_m, k)
+    # the step functions take the row and the schedule as pointers (no reference counts)
+    q = data_pointer(p)
+    sched = schedule(knot_t, knot_m)
+    nx, ok = _step_one_mode(q, s[0], s[1], s[2], s[3], s[4], s[5], t, dt, sched, k)
     if ok:
         out[0], out[1], out[2], out[3], out[4], out[5] = nx
         return 0, False
-    return _step_events(s, t, dt, knot_t, knot_m, k, p, out)
+    return _step_events(s, t, dt, sched, k, q, out)
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
-def _step_events(s, t, dt, knot_t, knot_m, k, p, out):
+def _step_events(s, t, dt, sched, k, p, out):
     """:func:`rk4_step_events` for a step with an event or a redundant stuck set: solve
     the mode, step, locate the event by bisection, repeat."""
     x, y, ps, vx, vy, om = s[0], s[1], s[2], s[3], s[4], s[5]
@@ -599,15 +619,15 @@ def _step_events(s, t, dt, knot_t, knot_m, k, p, out):
     held = True
     n_ev = 0
     while True:
-        m0, m1, m2, m3 = _torques4(tc, knot_t, knot_m, k)
+        m0, m1, m2, m3 = _torques4(tc, sched, k)
         bm0, bm1, bm2 = _drive(p, m0, m1, m2, m3)
         smask, cand, s0, s1, s2, s3 = _mode(p, vx, vy, om, bm0, bm1, bm2)
         if smask != 15 or p[IRANK] < 0.5:
             held = False
         rem = t_end - tc
-        nx = _sub(p, x, y, ps, vx, vy, om, tc, rem, knot_t, knot_m, k, smask, s0, s1, s2, s3)
+        nx = _sub(p, x, y, ps, vx, vy, om, tc, rem, sched, k, smask, s0, s1, s2, s3)
         if n_ev >= MAX_EVENTS or not _event(
-            p, nx[3], nx[4], nx[5], t_end, knot_t, knot_m, k, smask, cand, s0, s1, s2, s3
+            p, nx[3], nx[4], nx[5], t_end, sched, k, smask, cand, s0, s1, s2, s3
         ):
             x, y, ps, vx, vy, om = nx
             break
@@ -618,15 +638,13 @@ def _step_events(s, t, dt, knot_t, knot_m, k, p, out):
             mid = 0.5 * (lo + hi)
             if mid <= lo or mid >= hi:
                 break
-            ym = _sub(p, x, y, ps, vx, vy, om, tc, mid, knot_t, knot_m, k, smask, s0, s1, s2, s3)
-            if _event(
-                p, ym[3], ym[4], ym[5], tc + mid, knot_t, knot_m, k, smask, cand, s0, s1, s2, s3
-            ):
+            ym = _sub(p, x, y, ps, vx, vy, om, tc, mid, sched, k, smask, s0, s1, s2, s3)
+            if _event(p, ym[3], ym[4], ym[5], tc + mid, sched, k, smask, cand, s0, s1, s2, s3):
                 hi = mid
             else:
                 lo = mid
         x, y, ps, vx, vy, om = _sub(
-            p, x, y, ps, vx, vy, om, tc, hi, knot_t, knot_m, k, smask, s0, s1, s2, s3
+            p, x, y, ps, vx, vy, om, tc, hi, sched, k, smask, s0, s1, s2, s3
         )
         n_ev += 1
         tc = tc + hi
@@ -638,7 +656,7 @@ def _step_events(s, t, dt, knot_t, knot_m, k, p, out):
             max(max(abs(_v(p, 0, vx, vy, om)), abs(_v(p, 1, vx, vy, om))),
                 max(abs(_v(p, 2, vx, vy, om)), abs(_v(p, 3, vx, vy, om)))) <= VZERO
         ):  # fmt: skip
-            m0, m1, m2, m3 = _torques4_side(t_end, knot_t, knot_m, k, True)
+            m0, m1, m2, m3 = _torques4_side(t_end, sched, k, True)
             bm0, bm1, bm2 = _drive(p, m0, m1, m2, m3)
             if _mode(p, vx, vy, om, bm0, bm1, bm2)[0] == 15:
                 held = True
@@ -673,6 +691,7 @@ def mode_of(s, m, p, sig):
     """The mode of one vehicle at state s (6,) under torques m (4,): returns
     (stuck set, candidate set) as bit masks (bit i = wheel i + 1) and writes the Coulomb
     signs of the wheels outside the stuck set into ``sig`` (4,)."""
+    p = data_pointer(p)
     bm0, bm1, bm2 = _drive(p, m[0], m[1], m[2], m[3])
     smask, cand, sig[0], sig[1], sig[2], sig[3] = _mode(p, s[3], s[4], s[5], bm0, bm1, bm2)
     return smask, cand
@@ -681,6 +700,7 @@ def mode_of(s, m, p, sig):
 @nb.njit(cache=True, error_model="numpy", nogil=True)
 def deriv_mode(s, m, p, smask, sig, ds):
     """State derivative of one vehicle in a given mode (arrays, in place)."""
+    p = data_pointer(p)
     bm0, bm1, bm2 = _drive(p, m[0], m[1], m[2], m[3])
     if smask == 15 and p[IRANK] > 0.5:
         for j in range(6):
@@ -705,6 +725,7 @@ def margin_of(s, m, p, smask, sig):
     +inf for an empty set): the event function of a release."""
     if smask == 0:
         return np.inf
+    p = data_pointer(p)
     bm0, bm1, bm2 = _drive(p, m[0], m[1], m[2], m[3])
     a0, a1, a2 = _afree(p, s[3], s[4], s[5], bm0, bm1, bm2, smask, sig[0], sig[1], sig[2], sig[3])
     h0, h1, h2, h3 = _hold(p, smask, a0, a1, a2)
@@ -733,6 +754,7 @@ def wheel_terms(s, m, p, rates, mres):
     """Wheel rates [rad/s] and the rolling-resistance moments of the rolling wheels [N m]
     of one vehicle (in place); a wheel that does not roll gets 0 (its moment is set-valued:
     anything within its breakaway; see :func:`outputs_modes` for the holding moments)."""
+    p = data_pointer(p)
     for i in range(4):
         v = _v(p, i, s[3], s[4], s[5])
         rates[i] = v / p[R0 + i]
@@ -789,6 +811,7 @@ def rk4_batch_serial(state0, t0, dt, n_steps, record_every, knot_t, knot_m, para
 def outputs_block(states, torques, p, lo, hi, rates, mres, accel, stuck):
     """:func:`outputs_modes` of the samples lo..hi-1, written to rows 0..hi-lo-1 of the
     outputs (a block of a run: for a pass that keeps only a reduction of them)."""
+    p = data_pointer(p)
     for j in range(hi - lo):
         n = j + lo
         vx = states[n, 3]

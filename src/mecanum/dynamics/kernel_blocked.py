@@ -442,8 +442,9 @@ def _load_mode(row, S, i, SK, PM, HM, MODE):
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
 def _torques_block(t, knot_t, knot_m, lo, n, left, M):
+    sched = K.schedule(knot_t, knot_m)
     for i in range(n):
-        M[0, i], M[1, i], M[2, i], M[3, i] = K._torques4_side(t, knot_t, knot_m, lo + i, left)
+        M[0, i], M[1, i], M[2, i], M[3, i] = K._torques4_side(t, sched, lo + i, left)
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)

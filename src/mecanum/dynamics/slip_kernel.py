@@ -70,7 +70,8 @@ import numba as nb
 import numpy as np
 
 from .integrate import THREADED_MIN_BATCH, announce_compile, call_batch_kernel
-from .kernel import _torques4_side, rotate_small
+from .kernel import _torques4_side, rotate_small, schedule
+from .pointers import data_pointer
 from .slip_params import (
     PB,
     PC,
@@ -542,114 +543,119 @@ def slip_step(s, t, dt, knot_t, knot_m, k, p, out, held, ws):
     force D |v+| would exceed the law's bound (a wheel breaking loose: the steep part is
     crossed within the step) becomes sliding at -bound sign(v+); a sliding contact whose
     velocity would change sign (regaining grip) becomes a damper."""
+    # the step's leaves take its arrays (held aside) as pointers: no reference counts
+    q = data_pointer(p)
+    wq = data_pointer(ws)
+    sq = data_pointer(s)
+    oq = data_pointer(out)
     h = dt
-    vx = s[3]
-    vy = s[4]
-    om = s[5]
-    bdf = ws[_ZOK] > 0.0
+    vx = sq[3]
+    vy = sq[4]
+    om = sq[5]
+    bdf = wq[_ZOK] > 0.0
     for j in range(7):
-        zn = s[3 + j]
+        zn = sq[3 + j]
         if bdf:
-            zp = ws[_ZP + j]
-            ws[_MEM + j] = 2.0 * zn - 0.5 * zp
-            ws[_LIN + j] = 2.0 * zn - zp
+            zp = wq[_ZP + j]
+            wq[_MEM + j] = 2.0 * zn - 0.5 * zp
+            wq[_LIN + j] = 2.0 * zn - zp
         else:
-            ws[_MEM + j] = zn
-            ws[_LIN + j] = zn
+            wq[_MEM + j] = zn
+            wq[_LIN + j] = zn
     if bdf:  # BDF2: forces at the end of the step, linearised at the extrapolated state
-        ws[_ALPHA] = 1.5
-        m0, m1, m2, m3 = _torques4_side(t + dt, knot_t, knot_m, k, True)
+        wq[_ALPHA] = 1.5
+        m0, m1, m2, m3 = _torques4_side(t + dt, schedule(knot_t, knot_m), k, True)
     else:
-        ws[_ALPHA] = 1.0
-        m0, m1, m2, m3 = _torques4_side(t + 0.5 * dt, knot_t, knot_m, k, False)
-    ivc = 1.0 / p[PVC]
-    ivr = 1.0 / p[PVR]
+        wq[_ALPHA] = 1.0
+        m0, m1, m2, m3 = _torques4_side(t + 0.5 * dt, schedule(knot_t, knot_m), k, False)
+    ivc = 1.0 / q[PVC]
+    ivr = 1.0 / q[PVR]
     for i in range(4):
-        vs, vr = _contact(ws[_LIN], ws[_LIN + 1], ws[_LIN + 2], ws[_LIN + 3 + i], p, i)
-        ws[_VS + i] = vs
-        ws[_VR + i] = vr
-        fc = p[PRC + i]
-        fn0 = -p[PRV + i] * vr
-        ws[_HN + i] = h * p[PRV + i]
-        ws[_HC + i] = 0.0
-        ws[_FN + i] = 0.0
+        vs, vr = _contact(wq[_LIN], wq[_LIN + 1], wq[_LIN + 2], wq[_LIN + 3 + i], q, i)
+        wq[_VS + i] = vs
+        wq[_VR + i] = vr
+        fc = q[PRC + i]
+        fn0 = -q[PRV + i] * vr
+        wq[_HN + i] = h * q[PRV + i]
+        wq[_HC + i] = 0.0
+        wq[_FN + i] = 0.0
         if fc > 0.0:
             x = vr * ivr
             th = math.tanh(x)
             fn0 -= fc * th
             if abs(x) > SLIDING_SCALES:
-                ws[_FN + i] = -fc * th
+                wq[_FN + i] = -fc * th
             else:
                 hc = (
                     h * fc * ivr * (1.0 - x * x * (1.0 / 3.0))
                     if abs(x) < 1e-4
                     else h * fc * th / vr
                 )
-                ws[_HC + i] = hc
-                ws[_HN + i] += hc
-        fm = _bound(p, i, fn0, vs)
-        ws[_GM + i] = fm
-        if abs(vs) > SLIDING_SCALES * p[PVC]:  # sliding: the law is flat, a constant force
-            ws[_HG + i] = 0.0
-            ws[_FG + i] = -fm * math.tanh(vs * ivc)
+                wq[_HC + i] = hc
+                wq[_HN + i] += hc
+        fm = _bound(q, i, fn0, vs)
+        wq[_GM + i] = fm
+        if abs(vs) > SLIDING_SCALES * q[PVC]:  # sliding: the law is flat, a constant force
+            wq[_HG + i] = 0.0
+            wq[_FG + i] = -fm * math.tanh(vs * ivc)
         else:
-            ws[_HG + i] = h * _secant_tanh(fm, vs, ivc)
-            ws[_FG + i] = 0.0
+            wq[_HG + i] = h * _secant_tanh(fm, vs, ivc)
+            wq[_FG + i] = 0.0
     solves = 1
-    iters = _solve_step(s, h, m0, m1, m2, m3, p, out, held, ws)
+    iters = _solve_step(sq, h, m0, m1, m2, m3, q, oq, held, wq)
     for _ in range(2):
         redo = False
         for i in range(4):
-            vs, vr = _contact(out[3], out[4], out[5], out[6 + i], p, i)
-            fm = ws[_GM + i]
-            fc = p[PRC + i]
-            if ws[_HG + i] > 0.0:
-                if ws[_HG + i] * abs(vs) > h * fm * (1.0 + 1e-6):  # broke loose in the step
-                    ws[_HG + i] = 0.0
-                    ws[_FG + i] = -fm if vs > 0.0 else fm
+            vs, vr = _contact(oq[3], oq[4], oq[5], oq[6 + i], q, i)
+            fm = wq[_GM + i]
+            fc = q[PRC + i]
+            if wq[_HG + i] > 0.0:
+                if wq[_HG + i] * abs(vs) > h * fm * (1.0 + 1e-6):  # broke loose in the step
+                    wq[_HG + i] = 0.0
+                    wq[_FG + i] = -fm if vs > 0.0 else fm
                     redo = True
-            elif abs(ws[_VS + i]) > SLIDING_SCALES * p[PVC] and vs * ws[_VS + i] <= 0.0:
+            elif abs(wq[_VS + i]) > SLIDING_SCALES * q[PVC] and vs * wq[_VS + i] <= 0.0:
                 # was sliding at the start and would slide back through grip
-                ws[_HG + i] = h * _secant_tanh(fm, ws[_VS + i], ivc)
-                ws[_FG + i] = 0.0
+                wq[_HG + i] = h * _secant_tanh(fm, wq[_VS + i], ivc)
+                wq[_FG + i] = 0.0
                 redo = True
             if fc > 0.0:
-                if ws[_HC + i] > 0.0:
-                    if ws[_HC + i] * abs(vr) > h * fc * (1.0 + 1e-6):
-                        ws[_HN + i] -= ws[_HC + i]
-                        ws[_HC + i] = 0.0
-                        ws[_FN + i] = -fc if vr > 0.0 else fc
+                if wq[_HC + i] > 0.0:
+                    if wq[_HC + i] * abs(vr) > h * fc * (1.0 + 1e-6):
+                        wq[_HN + i] -= wq[_HC + i]
+                        wq[_HC + i] = 0.0
+                        wq[_FN + i] = -fc if vr > 0.0 else fc
                         redo = True
-                elif abs(ws[_VR + i]) > SLIDING_SCALES * p[PVR] and vr * ws[_VR + i] <= 0.0:
-                    ws[_HC + i] = h * _secant_tanh(fc, ws[_VR + i], ivr)
-                    ws[_HN + i] += ws[_HC + i]
-                    ws[_FN + i] = 0.0
+                elif abs(wq[_VR + i]) > SLIDING_SCALES * q[PVR] and vr * wq[_VR + i] <= 0.0:
+                    wq[_HC + i] = h * _secant_tanh(fc, wq[_VR + i], ivr)
+                    wq[_HN + i] += wq[_HC + i]
+                    wq[_FN + i] = 0.0
                     redo = True
         if not redo:
             break
         solves += 1
-        iters = _solve_step(s, h, m0, m1, m2, m3, p, out, held, ws)
+        iters = _solve_step(sq, h, m0, m1, m2, m3, q, oq, held, wq)
     # the next step may use BDF2 if this one was smooth: no contact changed its force
     # model and no wheel stopped or broke away (after such an event: backward Euler)
-    ws[_ZOK] = 1.0 if (solves == 1 and iters <= 1) else 0.0
+    wq[_ZOK] = 1.0 if (solves == 1 and iters <= 1) else 0.0
     for j in range(7):
-        ws[_ZP + j] = s[3 + j]
-    ps = s[2]
-    if ws[_HOK] > 0.0 and ws[_HPSI] == ps:  # cos, sin of the heading from the last step
-        c0 = ws[_HCOS]
-        s0 = ws[_HSIN]
+        wq[_ZP + j] = sq[3 + j]
+    ps = sq[2]
+    if wq[_HOK] > 0.0 and wq[_HPSI] == ps:  # cos, sin of the heading from the last step
+        c0 = wq[_HCOS]
+        s0 = wq[_HSIN]
     else:
         c0 = math.cos(ps)
         s0 = math.sin(ps)
-    dpsi = 0.5 * h * (om + out[5])
+    dpsi = 0.5 * h * (om + oq[5])
     c1, s1 = rotate_small(c0, s0, dpsi)
-    ws[_HOK] = 1.0
-    ws[_HPSI] = ps + dpsi
-    ws[_HCOS] = c1
-    ws[_HSIN] = s1
-    out[0] = s[0] + 0.5 * h * (vx * c0 - vy * s0 + out[3] * c1 - out[4] * s1)
-    out[1] = s[1] + 0.5 * h * (vx * s0 + vy * c0 + out[3] * s1 + out[4] * c1)
-    out[2] = ps + dpsi
+    wq[_HOK] = 1.0
+    wq[_HPSI] = ps + dpsi
+    wq[_HCOS] = c1
+    wq[_HSIN] = s1
+    oq[0] = sq[0] + 0.5 * h * (vx * c0 - vy * s0 + oq[3] * c1 - oq[4] * s1)
+    oq[1] = sq[1] + 0.5 * h * (vx * s0 + vy * c0 + oq[3] * s1 + oq[4] * c1)
+    oq[2] = ps + dpsi
     return solves
 
 
