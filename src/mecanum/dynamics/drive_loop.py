@@ -38,6 +38,7 @@ import numba as nb
 import numpy as np
 
 from .kernel import R0, _torques4_side, _v, rk4_step_events, schedule
+from .pointers import data_pointer
 from .slip_kernel import WORKSPACE_SIZE, slip_step
 
 MODE_TORQUE = 0
@@ -112,65 +113,80 @@ def _current(m, w, c):
     return tm / c[C_KT]
 
 
+# ---- the loop's working row (floats; offsets of 4 values, one per wheel) ------------------
+W_RATES = 0  # wheel rates at the step's start [rad/s]
+W_RATES1 = 4  # wheel rates at the step's end [rad/s] (energy accounting)
+W_INTEGRAL = 8  # PI integrals [rad]
+W_MCMD = 12  # torque command [N m]
+W_WCMD = 16  # commanded wheel speeds [rad/s]
+W_M = 20  # torques held over the step [N m]
+W_CUR = 24  # motor currents of the step [A]
+W_SAT = 28  # 1.0: the step's torque is clipped
+W_CSAT = 32  # 1.0: the PI output was clipped at its control instant
+WORK_SIZE = 36
+
+
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
-def _control(t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat, scale, eval_cmd):
+def _control(t, dt, w, c, csched, scale, eval_cmd):
     """The torque command of one control instant (PI modes) or one step (torque mode),
-    written to mcmd (4,); commanded wheel speeds to wcmd; csat (4,): the PI output was
-    clipped at this instant. Returns the twist scale. ``eval_cmd`` False (PI modes): the
-    command is constant and wcmd, ``scale`` already hold it (no schedule lookup or inverse
-    kinematics per control instant; the same numbers)."""
+    written to the working row w (W_MCMD); commanded wheel speeds to W_WCMD; W_CSAT: the PI
+    output was clipped at this instant. ``csched``: the command schedule
+    (:func:`.kernel.schedule`). Returns the twist scale. ``eval_cmd`` False (PI modes): the
+    command is constant and W_WCMD, ``scale`` already hold it (no schedule lookup or
+    inverse kinematics per control instant; the same numbers)."""
     mode = c[C_MODE]
     if mode == MODE_TORQUE:
-        a0, a1, a2, a3 = _torques4_side(t + 0.5 * dt, schedule(cmd_t, cmd_v), 0, False)
-        mcmd[0], mcmd[1], mcmd[2], mcmd[3] = a0, a1, a2, a3
+        a0, a1, a2, a3 = _torques4_side(t + 0.5 * dt, csched, 0, False)
+        w[W_MCMD], w[W_MCMD + 1], w[W_MCMD + 2], w[W_MCMD + 3] = a0, a1, a2, a3
         for i in range(4):
-            wcmd[i] = np.nan
-            csat[i] = False  # clipped per step in the loop (the command itself is kept)
+            w[W_WCMD + i] = np.nan
+            w[W_CSAT + i] = 0.0  # clipped per step in the loop (the command itself is kept)
         return 1.0
     if eval_cmd:
-        scale = _command_speeds(t, c, cmd_t, cmd_v, wcmd)
-    return _pi(dt, rates, integral, c, mcmd, wcmd, csat, scale)
+        scale = _command_speeds(t, c, csched, w)
+    return _pi(dt, w, c, scale)
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
-def _command_speeds(t, c, cmd_t, cmd_v, wcmd):
+def _command_speeds(t, c, csched, w):
     """The commanded wheel speeds at t (twist mode: inverse kinematics, scaled together at
-    the wheel limit) written to wcmd; returns the twist scale."""
+    the wheel limit) written to W_WCMD; returns the twist scale."""
     mode = c[C_MODE]
-    a0, a1, a2, a3 = _torques4_side(t, schedule(cmd_t, cmd_v), 0, False)
+    a0, a1, a2, a3 = _torques4_side(t, csched, 0, False)
     scale = 1.0
     if mode == MODE_TWIST:
         top = 0.0
         for i in range(4):
             j = C_JAC + 3 * i
-            wcmd[i] = c[j] * a0 + c[j + 1] * a1 + c[j + 2] * a2
-            top = max(top, abs(wcmd[i]))
+            w[W_WCMD + i] = c[j] * a0 + c[j + 1] * a1 + c[j + 2] * a2
+            top = max(top, abs(w[W_WCMD + i]))
         if top > c[C_WMAX]:
             scale = c[C_WMAX] / top
             for i in range(4):
-                wcmd[i] *= scale
+                w[W_WCMD + i] *= scale
     else:
-        wcmd[0], wcmd[1], wcmd[2], wcmd[3] = a0, a1, a2, a3
+        w[W_WCMD], w[W_WCMD + 1], w[W_WCMD + 2], w[W_WCMD + 3] = a0, a1, a2, a3
     return scale
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
-def _pi(dt, rates, integral, c, mcmd, wcmd, csat, scale):
+def _pi(dt, w, c, scale):
     """The four PI wheel-speed loops of one control instant (anti-windup: conditional
     integration), their outputs clipped by the motor; returns ``scale`` unchanged."""
     period = c[C_NSUB] * dt
     for i in range(4):
-        e = wcmd[i] - rates[i]
-        m = c[C_KP] * e + c[C_KI] * (integral[i] + e * period)
+        wc = w[W_WCMD + i]
+        e = wc - w[W_RATES + i]
+        m = c[C_KP] * e + c[C_KI] * (w[W_INTEGRAL + i] + e * period)
         if c[C_FF] > 0.5:
-            sg = 1.0 if wcmd[i] > 0.0 else (-1.0 if wcmd[i] < 0.0 else 0.0)
-            m += c[C_FFK + i] * wcmd[i] + c[C_FF0 + i] * sg
-        clipped, sat = clip_torque(m, rates[i], c)
+            sg = 1.0 if wc > 0.0 else (-1.0 if wc < 0.0 else 0.0)
+            m += c[C_FFK + i] * wc + c[C_FF0 + i] * sg
+        clipped, sat = clip_torque(m, w[W_RATES + i], c)
         # conditional integration (anti-windup): a clipped wheel keeps its integral
         if not sat:
-            integral[i] += e * period
-        mcmd[i] = clipped
-        csat[i] = sat
+            w[W_INTEGRAL + i] += e * period
+        w[W_MCMD + i] = clipped
+        w[W_CSAT + i] = 1.0 if sat else 0.0
     return scale
 
 
@@ -191,34 +207,35 @@ def _step_energy(m, w0, w1, dt, c):
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
 def _account(m, w0, w1, dt, c, acc, i):
-    """Add one step's energies of wheel i to acc (4 x 4: E_* columns); returns its
-    current [A]."""
+    """Add one step's energies of wheel i to acc (the 4 x 4 energies, row-major: E_*
+    columns); returns its current [A]."""
     cur, elec, mech, cu, gear = _step_energy(m, w0, w1, dt, c)
-    acc[i, E_ELEC] += elec
-    acc[i, E_MECH] += mech
-    acc[i, E_CU] += cu
-    acc[i, E_GEAR] += gear
+    acc[4 * i + E_ELEC] += elec
+    acc[4 * i + E_MECH] += mech
+    acc[4 * i + E_CU] += cu
+    acc[4 * i + E_GEAR] += gear
     return cur
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
-def _record(rec, m, sat, wcmd, scale, torques, saturated, command, scales):
-    """The drive signals the loop itself records at sample rec (the rest: :func:`derive`)."""
+def _record(rec, w, scale, torques, saturated, command, scales):
+    """The drive signals the loop itself records at sample rec (the rest: :func:`derive`);
+    the records (n_rec, 4) row-major, ``saturated`` as bytes (0 or 1)."""
     for i in range(4):
-        torques[rec, i] = m[i]
-        saturated[rec, i] = sat[i]
-        command[rec, i] = wcmd[i]
+        torques[4 * rec + i] = w[W_M + i]
+        saturated[4 * rec + i] = 1 if w[W_SAT + i] > 0.5 else 0
+        command[4 * rec + i] = w[W_WCMD + i]
     scales[rec] = scale
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
-def _record_energy(rec, cur, acc, current, e_elec):
+def _record_energy(rec, w, acc, current, e_elec):
     """Current and cumulative electrical energy at sample rec (runs that record sparser
     than every step account in the loop; see :func:`derive`)."""
     e = 0.0
     for i in range(4):
-        current[rec, i] = cur[i]
-        e += acc[i, E_ELEC]
+        current[4 * rec + i] = w[W_CUR + i]
+        e += acc[4 * i + E_ELEC]
     e_elec[rec] = e
 
 
@@ -230,10 +247,10 @@ def _noslip_rate(p, i, vx, vy, om):
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
-def _noslip_rates(s, p, rates):
-    """The four wheel rates [rad/s] at state s (6,) into rates (4,)."""
+def _noslip_rates(s, p, rates, at):
+    """The four wheel rates [rad/s] at state s (6,) into rates[at : at + 4]."""
     for i in range(4):
-        rates[i] = _noslip_rate(p, i, s[3], s[4], s[5])
+        rates[at + i] = _noslip_rate(p, i, s[3], s[4], s[5])
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
@@ -244,11 +261,9 @@ def _fresh(n, every_step, pi, n_sub):
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
-def _step_torques(
-    fresh, n, t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat, scale, m, sat, knot_m,
-):  # fmt: skip
-    """The torques m (4,) held over step n (also into the one-knot schedule knot_m) and
-    their clip flags sat (4,): the command is (re)computed when the step is ``fresh``
+def _step_torques(fresh, n, t, dt, w, c, csched, scale, knot_m):
+    """The torques W_M held over step n (also into the one-knot schedule knot_m (4,)) and
+    their clip flags W_SAT: the command is (re)computed when the step is ``fresh``
     (:func:`_fresh`), then clipped by the motor at the step's starting rates (a PI output
     already was, at these very rates). Without a motor a command held from an earlier step
     is left as it is (the clip would not change it), so the loops call this only when the
@@ -256,65 +271,77 @@ def _step_torques(
     run without a motor ~50 ns per step, a quarter of the model step). Returns the twist
     scale."""
     if fresh:
-        scale = _control(
-            t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat, scale,
-            n == 0 or cmd_t.shape[0] > 1,
-        )  # fmt: skip
+        scale = _control(t, dt, w, c, csched, scale, n == 0 or csched[2] > 1)
     if c[C_MOTOR] > 0.5 and not (fresh and c[C_MODE] != MODE_TORQUE):
         for i in range(4):
-            m[i], sat[i] = clip_torque(mcmd[i], rates[i], c)
-            sat[i] = sat[i] or csat[i]  # a PI output clipped at its instant stays flagged
-            knot_m[0, 0, i] = m[i]
+            m, sat = clip_torque(w[W_MCMD + i], w[W_RATES + i], c)
+            w[W_M + i] = m
+            # a PI output clipped at its instant stays flagged
+            w[W_SAT + i] = 1.0 if sat or w[W_CSAT + i] > 0.5 else 0.0
+            knot_m[i] = m
     elif fresh:
         for i in range(4):
-            m[i] = mcmd[i]
-            sat[i] = csat[i]
-            knot_m[0, 0, i] = m[i]
+            w[W_M + i] = w[W_MCMD + i]
+            w[W_SAT + i] = w[W_CSAT + i]
+            knot_m[i] = w[W_M + i]
     return scale
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
 def drive_loop_noslip(
     s0, dt, n_steps, record_every, p, c, cmd_t, cmd_v, states, stuck, torques, saturated,
-    command, scales, current, e_elec, acc,
+    command, scales, current, e_elec, acc, work,
 ):  # fmt: skip
     """Run a no-slip model (state 6) under the drive train for n_steps steps of dt from s0;
     records every ``record_every`` steps into states (n_rec, 6), stuck (n_rec,), torques
-    (n_rec, 4) [N m], saturated (n_rec, 4), command (n_rec, 4) [rad/s] and scales (n_rec,).
-    Record 0 holds the initial state with the first step's torques. With ``record_every``
-    > 1 the loop also accounts the energy of every step (acc (4, 4), E_* columns) and
-    records current (n_rec, 4) [A] and e_elec (n_rec,) [J]; with 1 :func:`derive` does it
-    after the run from the samples (the same arithmetic in the same order: the same
-    numbers, and the loop keeps to what the next step needs)."""
+    (n_rec, 4) [N m], saturated (n_rec, 4), command (n_rec, 4) [rad/s] and scales (n_rec,)
+    (the flags as bytes, 0 or 1). Record 0 holds the initial state with the first step's
+    torques. With ``record_every`` > 1 the loop also accounts the energy of every step
+    (acc (4, 4), E_* columns) and records current (n_rec, 4) [A] and e_elec (n_rec,) [J];
+    with 1 :func:`derive` does it after the run from the samples (the same arithmetic in
+    the same order: the same numbers, and the loop keeps to what the next step needs).
+    ``work``: WORK_SIZE zeros, the loop's working row (W_* offsets).
+
+    Every array is used through a pointer (:mod:`.pointers`; all C-contiguous): handed to
+    the inlined leaves, an array costs a reference count each time (~5 ns a call), a
+    pointer nothing. The arrays themselves are arguments (the caller keeps them alive) or
+    are passed to the model step in the loop (alive to its end)."""
     s = s0.copy()
     nxt = np.empty(6)
     knot_t = np.zeros(1)
     knot_m = np.zeros((1, 1, 4))
-    rates = np.zeros(4)
-    rates1 = np.zeros(4)
-    integral = np.zeros(4)
-    mcmd = np.zeros(4)
-    wcmd = np.zeros(4)
-    m = np.zeros(4)
-    cur = np.zeros(4)
-    sat = np.zeros(4, dtype=np.bool_)
-    csat = np.zeros(4, dtype=np.bool_)
-    n_sub = int(c[C_NSUB])
+    pq = data_pointer(p)
+    cq = data_pointer(c)
+    csched = schedule(cmd_t, cmd_v)
+    sq = data_pointer(s)
+    nq = data_pointer(nxt)
+    kq = data_pointer(knot_m)
+    w = data_pointer(work)
+    aq = data_pointer(acc)
+    st = data_pointer(states)
+    stk = data_pointer(stuck)
+    tq = data_pointer(torques)
+    sat = data_pointer(saturated)
+    cmd = data_pointer(command)
+    scl = data_pointer(scales)
+    cur = data_pointer(current)
+    eel = data_pointer(e_elec)
+    n_sub = int(cq[C_NSUB])
     scale = 1.0
     for j in range(6):
-        states[0, j] = s[j]
-    stuck[0] = False
+        st[j] = sq[j]
+    stk[0] = 0
     rec = 1
     count = 0
     # a constant torque command is evaluated once (the schedule is held outside its knot)
-    every_step = c[C_MODE] == MODE_TORQUE and cmd_t.shape[0] > 1
+    every_step = cq[C_MODE] == MODE_TORQUE and csched[2] > 1
     account = record_every > 1
-    motor = c[C_MOTOR] > 0.5
-    pi = c[C_MODE] != MODE_TORQUE
+    motor = cq[C_MOTOR] > 0.5
+    pi = cq[C_MODE] != MODE_TORQUE
     # the wheel rates at a step's start: for the motor's clip, the PI loops, the energies
     need_rates = account or motor or pi
     if need_rates:
-        _noslip_rates(s, p, rates)
+        _noslip_rates(sq, pq, w, W_RATES)
     # the vehicle row as an int64 variable, not the literal 0: a literal would make numba
     # compile the whole model step a second time beside the int64 copy the plain runs use
     k0 = np.int64(0)
@@ -322,40 +349,37 @@ def drive_loop_noslip(
         t = n * dt
         fresh = _fresh(n, every_step, pi, n_sub)
         if fresh or motor:
-            scale = _step_torques(
-                fresh, n, t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat, scale, m,
-                sat, knot_m,
-            )  # fmt: skip
+            scale = _step_torques(fresh, n, t, dt, w, cq, csched, scale, kq)
         held = rk4_step_events(s, t, dt, knot_t, knot_m, k0, p, nxt)[1]
         if n == 0:
-            _record(0, m, sat, wcmd, scale, torques, saturated, command, scales)
+            _record(0, w, scale, tq, sat, cmd, scl)
         if account:
-            _noslip_rates(nxt, p, rates1)
+            _noslip_rates(nq, pq, w, W_RATES1)
             for i in range(4):
-                cur[i] = _account(m[i], rates[i], rates1[i], dt, c, acc, i)
-                rates[i] = rates1[i]  # the next step starts where this one ended
+                w[W_CUR + i] = _account(w[W_M + i], w[W_RATES + i], w[W_RATES1 + i], dt, cq, aq, i)
+                w[W_RATES + i] = w[W_RATES1 + i]  # the next step starts where this one ended
             if n == 0:
-                _record_energy(0, cur, acc, current, e_elec)
+                _record_energy(0, w, aq, cur, eel)
         elif need_rates:
-            _noslip_rates(nxt, p, rates)
+            _noslip_rates(nq, pq, w, W_RATES)
         for j in range(6):
-            s[j] = nxt[j]
+            sq[j] = nq[j]
         count += 1
         if count == record_every:
             count = 0
             for j in range(6):
-                states[rec, j] = s[j]
-            stuck[rec] = held
-            _record(rec, m, sat, wcmd, scale, torques, saturated, command, scales)
+                st[6 * rec + j] = sq[j]
+            stk[rec] = 1 if held else 0
+            _record(rec, w, scale, tq, sat, cmd, scl)
             if account:
-                _record_energy(rec, cur, acc, current, e_elec)
+                _record_energy(rec, w, aq, cur, eel)
             rec += 1
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
 def drive_loop_slip(
     s0, dt, n_steps, record_every, p, c, cmd_t, cmd_v, states, stuck, torques, saturated,
-    command, scales, current, e_elec, acc,
+    command, scales, current, e_elec, acc, work,
 ):  # fmt: skip
     """As :func:`drive_loop_noslip` for the model ``slip`` (state 10: the wheel rates are
     states; stuck: all four wheels held at zero rate in the step)."""
@@ -365,57 +389,61 @@ def drive_loop_slip(
     ws = np.zeros(WORKSPACE_SIZE)
     knot_t = np.zeros(1)
     knot_m = np.zeros((1, 1, 4))
-    rates = np.empty(4)
-    integral = np.zeros(4)
-    mcmd = np.zeros(4)
-    wcmd = np.zeros(4)
-    m = np.zeros(4)
-    cur = np.zeros(4)
-    sat = np.zeros(4, dtype=np.bool_)
-    csat = np.zeros(4, dtype=np.bool_)
-    n_sub = int(c[C_NSUB])
+    cq = data_pointer(c)
+    csched = schedule(cmd_t, cmd_v)
+    sq = data_pointer(s)
+    nq = data_pointer(nxt)
+    kq = data_pointer(knot_m)
+    w = data_pointer(work)
+    aq = data_pointer(acc)
+    st = data_pointer(states)
+    stk = data_pointer(stuck)
+    tq = data_pointer(torques)
+    sat = data_pointer(saturated)
+    cmd = data_pointer(command)
+    scl = data_pointer(scales)
+    cur = data_pointer(current)
+    eel = data_pointer(e_elec)
+    n_sub = int(cq[C_NSUB])
     scale = 1.0
     for j in range(10):
-        states[0, j] = s[j]
-    stuck[0] = False
+        st[j] = sq[j]
+    stk[0] = 0
     rec = 1
     count = 0
-    every_step = c[C_MODE] == MODE_TORQUE and cmd_t.shape[0] > 1
+    every_step = cq[C_MODE] == MODE_TORQUE and csched[2] > 1
     account = record_every > 1
-    motor = c[C_MOTOR] > 0.5
-    pi = c[C_MODE] != MODE_TORQUE
+    motor = cq[C_MOTOR] > 0.5
+    pi = cq[C_MODE] != MODE_TORQUE
     # the vehicle row as an int64 variable, not the literal 0: a literal would make numba
     # compile the whole model step a second time beside the int64 copy the plain runs use
     k0 = np.int64(0)
     for n in range(n_steps):
         t = n * dt
         for i in range(4):
-            rates[i] = s[6 + i]
+            w[W_RATES + i] = sq[6 + i]
         fresh = _fresh(n, every_step, pi, n_sub)
         if fresh or motor:
-            scale = _step_torques(
-                fresh, n, t, dt, rates, integral, c, cmd_t, cmd_v, mcmd, wcmd, csat, scale, m,
-                sat, knot_m,
-            )  # fmt: skip
+            scale = _step_torques(fresh, n, t, dt, w, cq, csched, scale, kq)
         slip_step(s, t, dt, knot_t, knot_m, k0, p, nxt, held4, ws)
         if n == 0:
-            _record(0, m, sat, wcmd, scale, torques, saturated, command, scales)
+            _record(0, w, scale, tq, sat, cmd, scl)
         if account:
             for i in range(4):
-                cur[i] = _account(m[i], rates[i], nxt[6 + i], dt, c, acc, i)
+                w[W_CUR + i] = _account(w[W_M + i], w[W_RATES + i], nq[6 + i], dt, cq, aq, i)
             if n == 0:
-                _record_energy(0, cur, acc, current, e_elec)
+                _record_energy(0, w, aq, cur, eel)
         for j in range(10):
-            s[j] = nxt[j]
+            sq[j] = nq[j]
         count += 1
         if count == record_every:
             count = 0
             for j in range(10):
-                states[rec, j] = s[j]
-            stuck[rec] = held4[0] and held4[1] and held4[2] and held4[3]
-            _record(rec, m, sat, wcmd, scale, torques, saturated, command, scales)
+                st[10 * rec + j] = sq[j]
+            stk[rec] = 1 if held4[0] and held4[1] and held4[2] and held4[3] else 0
+            _record(rec, w, scale, tq, sat, cmd, scl)
             if account:
-                _record_energy(rec, cur, acc, current, e_elec)
+                _record_energy(rec, w, aq, cur, eel)
             rec += 1
 
 
@@ -429,6 +457,8 @@ def derive(states, torques, record_every, dt, p, c, rates, current, e_elec, acc)
     (sample 0 holds the first step's, as the loop records its torques)."""
     n_rec = states.shape[0]
     slip = states.shape[1] > 6
+    p = data_pointer(p)  # the inlined leaves take pointers (no reference counts)
+    c = data_pointer(c)
     # indexed, not through row views (a view per row costs a reference count update)
     for k in range(n_rec):
         for i in range(4):
@@ -527,9 +557,9 @@ def run_drive_loop(
     dim = s0.shape[0]
     out = {
         "states": np.empty((n_rec, dim)),
-        "stuck": np.zeros(n_rec, dtype=np.bool_),
+        "stuck": np.zeros(n_rec, dtype=np.uint8),  # flags as bytes (pointers), bool below
         "torques": np.empty((n_rec, 4)),
-        "saturated": np.empty((n_rec, 4), dtype=np.bool_),
+        "saturated": np.empty((n_rec, 4), dtype=np.uint8),
         "command": np.empty((n_rec, 4)),
         "scale": np.empty(n_rec),
         "rates": np.empty((n_rec, 4)),
@@ -560,7 +590,10 @@ def run_drive_loop(
         out["current"],
         out["electrical_energy"],
         out["energies"],
+        np.zeros(WORK_SIZE),
     )
+    out["stuck"] = out["stuck"].view(np.bool_)
+    out["saturated"] = out["saturated"].view(np.bool_)
     derive(
         out["states"],
         out["torques"],

@@ -599,14 +599,16 @@ def rk4_step_events(s, t, dt, knot_t, knot_m, k, p, out):
     located inside the step (module docstring); writes the new state to ``out``. Returns
     the number of events handled, and whether the vehicle is held at rest at the end of
     the step (all four wheels stuck; its twist is then exactly zero)."""
-    # the step functions take the row and the schedule as pointers (no reference counts)
+    # the step functions take the arrays as pointers (no reference counts: docs/models.md)
     q = data_pointer(p)
     sched = schedule(knot_t, knot_m)
-    nx, ok = _step_one_mode(q, s[0], s[1], s[2], s[3], s[4], s[5], t, dt, sched, k)
+    sq = data_pointer(s)
+    oq = data_pointer(out)
+    nx, ok = _step_one_mode(q, sq[0], sq[1], sq[2], sq[3], sq[4], sq[5], t, dt, sched, k)
     if ok:
-        out[0], out[1], out[2], out[3], out[4], out[5] = nx
+        oq[0], oq[1], oq[2], oq[3], oq[4], oq[5] = nx
         return 0, False
-    return _step_events(s, t, dt, sched, k, q, out)
+    return _step_events(sq, t, dt, sched, k, q, oq)
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
