@@ -25,3 +25,18 @@ def test_pointer_reads_and_writes_the_arrays_elements():
 def test_a_strided_array_is_refused_at_compile_time():
     with pytest.raises(nb.core.errors.TypingError, match="C-contiguous"):
         _read_write(np.arange(12.0)[::2], 0, 0.0)
+
+
+@nb.njit
+def _set_flag(flags, i, on):
+    q = data_pointer(flags)
+    q[i] = 1 if on else 0
+    return q[i]
+
+
+def test_a_boolean_arrays_pointer_reads_and_writes_its_bytes():
+    flags = np.zeros(4, dtype=np.bool_)
+    assert _set_flag(flags, 2, True) == 1
+    assert flags.tolist() == [False, False, True, False]
+    assert _set_flag(flags, 2, False) == 0
+    assert not flags.any()

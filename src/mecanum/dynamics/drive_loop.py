@@ -220,7 +220,7 @@ def _account(m, w0, w1, dt, c, acc, i):
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
 def _record(rec, w, scale, torques, saturated, command, scales):
     """The drive signals the loop itself records at sample rec (the rest: :func:`derive`);
-    the records (n_rec, 4) row-major, ``saturated`` as bytes (0 or 1)."""
+    the records (n_rec, 4) row-major as pointers (``saturated``: its bytes, 0 or 1)."""
     for i in range(4):
         torques[4 * rec + i] = w[W_M + i]
         saturated[4 * rec + i] = 1 if w[W_SAT + i] > 0.5 else 0
@@ -295,7 +295,7 @@ def drive_loop_noslip(
     """Run a no-slip model (state 6) under the drive train for n_steps steps of dt from s0;
     records every ``record_every`` steps into states (n_rec, 6), stuck (n_rec,), torques
     (n_rec, 4) [N m], saturated (n_rec, 4), command (n_rec, 4) [rad/s] and scales (n_rec,)
-    (the flags as bytes, 0 or 1). Record 0 holds the initial state with the first step's
+    (boolean flags). Record 0 holds the initial state with the first step's
     torques. With ``record_every`` > 1 the loop also accounts the energy of every step
     (acc (4, 4), E_* columns) and records current (n_rec, 4) [A] and e_elec (n_rec,) [J];
     with 1 :func:`derive` does it after the run from the samples (the same arithmetic in
@@ -557,9 +557,9 @@ def run_drive_loop(
     dim = s0.shape[0]
     out = {
         "states": np.empty((n_rec, dim)),
-        "stuck": np.zeros(n_rec, dtype=np.uint8),  # flags as bytes (pointers), bool below
+        "stuck": np.zeros(n_rec, dtype=np.bool_),
         "torques": np.empty((n_rec, 4)),
-        "saturated": np.empty((n_rec, 4), dtype=np.uint8),
+        "saturated": np.empty((n_rec, 4), dtype=np.bool_),
         "command": np.empty((n_rec, 4)),
         "scale": np.empty(n_rec),
         "rates": np.empty((n_rec, 4)),
@@ -592,8 +592,6 @@ def run_drive_loop(
         out["energies"],
         np.zeros(WORK_SIZE),
     )
-    out["stuck"] = out["stuck"].view(np.bool_)
-    out["saturated"] = out["saturated"].view(np.bool_)
     derive(
         out["states"],
         out["torques"],

@@ -20,13 +20,16 @@ from numba.extending import intrinsic
 def data_pointer(typingctx, arr):
     """``data_pointer(arr)``: a ``CPointer(arr.dtype)`` to the first element of a
     C-contiguous array (a typing error for any other layout: the pointer's ``[i]`` is the
-    i-th element only when the elements are adjacent)."""
+    i-th element only when the elements are adjacent). For a boolean array a
+    ``CPointer(uint8)``: numpy and numba store a boolean as one byte, 0 or 1, and that is
+    what the pointer reads and must write."""
     if not isinstance(arr, types.Array) or arr.layout != "C":
         raise TypingError(f"data_pointer needs a C-contiguous array, got {arr}")
-    sig = types.CPointer(arr.dtype)(arr)
+    dtype = types.uint8 if arr.dtype == types.boolean else arr.dtype
+    sig = types.CPointer(dtype)(arr)
 
     def codegen(context, builder, signature, args):
         ary = cgutils.create_struct_proxy(signature.args[0])(context, builder, value=args[0])
-        return ary.data
+        return builder.bitcast(ary.data, context.get_value_type(signature.return_type))
 
     return sig, codegen

@@ -510,7 +510,7 @@ def _solve_step(s, h, m0, m1, m2, m3, p, out, held, ws):
     for i in range(4):
         if ws[_ST + i] > 0.0:
             out[6 + i] = 0.0
-            held[i] = True
+            held[i] = 1
         else:
             out[6 + i] = (
                 ws[_RW + i]
@@ -519,7 +519,7 @@ def _solve_step(s, h, m0, m1, m2, m3, p, out, held, ws):
                 - ws[_CB + 3 * i + 1] * xb1
                 - ws[_CB + 3 * i + 2] * xb2
             ) * ws[_ID + i]
-            held[i] = False
+            held[i] = 0
     out[3] = xb0
     out[4] = xb1
     out[5] = xb2
@@ -543,11 +543,12 @@ def slip_step(s, t, dt, knot_t, knot_m, k, p, out, held, ws):
     force D |v+| would exceed the law's bound (a wheel breaking loose: the steep part is
     crossed within the step) becomes sliding at -bound sign(v+); a sliding contact whose
     velocity would change sign (regaining grip) becomes a damper."""
-    # the step's leaves take its arrays (held aside) as pointers: no reference counts
+    # the step's leaves take its arrays as pointers: no reference counts
     q = data_pointer(p)
     wq = data_pointer(ws)
     sq = data_pointer(s)
     oq = data_pointer(out)
+    hq = data_pointer(held)  # bytes, 0 or 1
     h = dt
     vx = sq[3]
     vy = sq[4]
@@ -602,7 +603,7 @@ def slip_step(s, t, dt, knot_t, knot_m, k, p, out, held, ws):
             wq[_HG + i] = h * _secant_tanh(fm, vs, ivc)
             wq[_FG + i] = 0.0
     solves = 1
-    iters = _solve_step(sq, h, m0, m1, m2, m3, q, oq, held, wq)
+    iters = _solve_step(sq, h, m0, m1, m2, m3, q, oq, hq, wq)
     for _ in range(2):
         redo = False
         for i in range(4):
@@ -634,7 +635,7 @@ def slip_step(s, t, dt, knot_t, knot_m, k, p, out, held, ws):
         if not redo:
             break
         solves += 1
-        iters = _solve_step(sq, h, m0, m1, m2, m3, q, oq, held, wq)
+        iters = _solve_step(sq, h, m0, m1, m2, m3, q, oq, hq, wq)
     # the next step may use BDF2 if this one was smooth: no contact changed its force
     # model and no wheel stopped or broke away (after such an event: backward Euler)
     wq[_ZOK] = 1.0 if (solves == 1 and iters <= 1) else 0.0
