@@ -94,3 +94,29 @@ def test_blocked_kernel_with_a_shared_schedule():
         single = simulate(vehicles[k], SURFACE_PRESETS["concrete"], sched, 2.0, 1e-3)
         np.testing.assert_allclose(states[:, k, 3:], single.twist, rtol=0, atol=1e-11)
         np.testing.assert_allclose(states[:, k, :3], single.pose, rtol=0, atol=1e-10)
+
+
+def test_blocked_kernel_with_per_vehicle_schedules_and_changing_modes():
+    """Per-vehicle time-varying torques that make wheels stop and break loose during the
+    run, mixed within every block: the blocked kernel reorders a block's vehicles as their
+    modes change (rolling ones first) and must still take each vehicle's own schedule and
+    record it in its own row."""
+    rng = np.random.default_rng(5)
+    n = BLOCKED_MIN_BATCH + 21
+    vehicles = [paper_table_1(a) for a in rng.uniform(30, 60, n)]
+    t = np.array([0.0, 0.4, 0.4, 0.9, 0.9, 1.5])
+    m = np.empty((n, t.size, 4))
+    for k in range(n):
+        low = rng.uniform(0.0, 0.04, 4)  # below breakaway: stuck, or coasting to a stop
+        high = rng.uniform(0.09, 0.2, 4)  # above: breaks loose
+        first, second = (low, high) if k % 3 else (high, low)
+        m[k] = [first, first, second, second, low, low]
+    sched = TorqueSchedule(t, m)
+    batch = simulate_batch(vehicles, SURFACE_PRESETS["concrete"], sched, 1.5, 1e-3)
+    assert any(batch[k].stuck.any() and not batch[k].stuck.all() for k in range(n))
+    for k in range(0, n, 5):
+        one = TorqueSchedule(t, m[k])
+        single = simulate(vehicles[k], SURFACE_PRESETS["concrete"], one, 1.5, 1e-3)
+        np.testing.assert_allclose(batch.states[:, k, 3:], single.twist, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(batch.states[:, k, :3], single.pose, rtol=0, atol=1e-10)
+        np.testing.assert_array_equal(batch[k].stuck, single.stuck)

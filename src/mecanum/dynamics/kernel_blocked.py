@@ -8,9 +8,11 @@ transposed (parameter-major), stay in cache for all steps.
 
 Wheels held at rest stay in the vector loop: each vehicle's current stuck set S (the
 wheels at rest) has its tables P_S, H_S (:mod:`.kernel`) copied into the block when S
-changes, and a block with such vehicles runs :func:`_vector_step_held`, the scalar
-kernel's fixed-mode step with the holding margin tested at the start and the end. What the
-vector loop leaves out it hands back to the scalar :func:`.kernel.rk4_step_events`:
+changes, and such vehicles run :func:`_vector_step_held`, the scalar kernel's fixed-mode
+step with the holding margin tested at the start and the end. A block keeps its vehicles
+with every wheel rolling in its first slots and the others after them (reordered when a
+mode changes), so that each loop runs over its own vehicles only. What the vector loops
+leave out they hand back to the scalar :func:`.kernel.rk4_step_events`:
 
 * a vehicle whose mode changes in the step: a rolling wheel at or through zero speed
   (|v| <= VZERO at a stage or at the end, or a sign change between them), a stuck wheel
@@ -227,14 +229,15 @@ def _g(Q, W, i, row):
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True, fastmath=True)
-def _vector_step(n, dt, Q, W, O):
-    """One RK4 step of the n vehicles of a block: parameters Q, state, heading cos/sin and
-    torques at t, t + dt/2, t + dt in W (rows _RS.., see there); the new state, cos/sin and
-    the flag (1.0 where the vector path does not apply: the caller redoes those vehicles
-    with the scalar kernel) to O (rows _OS..). Q and W are only read, O only written."""
+def _vector_step(i0, n, dt, Q, W, O):
+    """One RK4 step of the vehicles in slots i0..n-1 of a block: parameters Q, state,
+    heading cos/sin and torques at t, t + dt/2, t + dt in W (rows _RS.., see there); the new
+    state, cos/sin and the flag (1.0 where the vector path does not apply: the caller redoes
+    those vehicles with the scalar kernel) to O (rows _OS..). Q and W are only read, O only
+    written."""
     h = 0.5 * dt
     w6 = dt / 6.0
-    for i in range(nb.uint64(n)):  # unsigned: see _at
+    for i in range(nb.uint64(i0), nb.uint64(n)):  # unsigned: see _at
         vx = W[_at((_RS + 3), i)]
         vy = W[_at((_RS + 4), i)]
         om = W[_at((_RS + 5), i)]
@@ -336,16 +339,17 @@ def _margin(Q, W, i, a0, a1, a2):
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True, fastmath=True)
-def _vector_step_held(n, dt, Q, W, O):
-    """:func:`_vector_step` for a block in which some vehicles have wheels held at rest:
-    each vehicle steps in its mode (stuck set W[_at(_RMODE, i)], tables SK, PM, HM loaded by the
-    caller), and is flagged for the scalar kernel unless that mode holds through the step
-    exactly as :func:`.kernel._step_one_mode` requires: the wheels at rest at the start are
-    the stuck set, its holding margin is met at the start and the end, and the other wheels
-    keep rolling with one sign."""
+def _vector_step_held(i0, n, dt, Q, W, O):
+    """:func:`_vector_step` for the vehicles of a block that have wheels held at rest (or
+    take the scalar kernel always: MODE -1; the caller keeps them in the block's last
+    slots, i0..n-1): each vehicle steps in its mode (stuck set W[_at(_RMODE, i)], tables
+    SK, PM, HM loaded by the caller), and is flagged for the scalar kernel unless that mode
+    holds through the step exactly as :func:`.kernel._step_one_mode` requires: the wheels
+    at rest at the start are the stuck set, its holding margin is met at the start and the
+    end, and the other wheels keep rolling with one sign."""
     h = 0.5 * dt
     w6 = dt / 6.0
-    for i in range(nb.uint64(n)):  # unsigned: see _at
+    for i in range(nb.uint64(i0), nb.uint64(n)):  # unsigned: see _at
         vx = W[_at((_RS + 3), i)]
         vy = W[_at((_RS + 4), i)]
         om = W[_at((_RS + 5), i)]
@@ -441,25 +445,49 @@ def _load_mode(row, S, i, SK, PM, HM, MODE):
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
-def _torques_block(t, knot_t, knot_m, lo, n, left, M):
+def _torques_block(t, knot_t, knot_m, lo, perm, n, left, M):
+    """The torques at t of the block's slots (slot i: vehicle lo + perm[i]) into M (4, n)."""
     sched = K.schedule(knot_t, knot_m)
     for i in range(n):
-        M[0, i], M[1, i], M[2, i], M[3, i] = K._torques4_side(t, sched, lo + i, left)
+        M[0, i], M[1, i], M[2, i], M[3, i] = K._torques4_side(t, sched, lo + perm[i], left)
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
-def _any_held(MODE, n):
-    """Whether a vehicle of the block has a stuck set loaded (MODE != 0): the block then
-    steps with :func:`_vector_step_held`. MODE changes only where the scalar kernel redid
-    a step, so this runs only then (not a test of the whole block every step)."""
-    for i in range(n):
-        if MODE[i] != 0.0:
-            return True
-    return False
+def _swap(a, b, W2, P, perm, held):
+    """Exchange the vehicles of slots a and b of a block: their working set, parameters,
+    vehicle offset and held flag."""
+    for r in range(W2.shape[0]):
+        W2[r, a], W2[r, b] = W2[r, b], W2[r, a]
+    for r in range(P.shape[0]):
+        P[r, a], P[r, b] = P[r, b], P[r, a]
+    perm[a], perm[b] = perm[b], perm[a]
+    held[a], held[b] = held[b], held[a]
+
+
+@nb.njit(cache=True, error_model="numpy", nogil=True)
+def _partition(MODE, n, W2, P, perm, held):
+    """Reorder the block's slots so that the vehicles with every wheel rolling (MODE 0)
+    come first; returns their number. The rest (a stuck set loaded, or MODE -1) step with
+    :func:`_vector_step_held`, which costs about twice the plain loop: in a block of 64
+    vehicles one with a wheel at rest used to put the whole block through it. MODE changes
+    only where the scalar kernel redid a step, so this runs only then."""
+    a = 0
+    b = n - 1
+    while True:
+        while a <= b and MODE[a] == 0.0:
+            a += 1
+        while a <= b and MODE[b] != 0.0:
+            b -= 1
+        if a >= b:
+            return a
+        _swap(a, b, W2, P, perm, held)
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
 def _run_block(lo, hi, state0, t0, dt, n_steps, record_every, knot_t, knot_m, params, out, stuck):
+    """Vehicles lo..hi-1 as one block (module docstring). Slot i of the block's buffers
+    holds vehicle lo + perm[i]: the vehicles with every wheel rolling take the first
+    n_roll slots (the plain vector loop), the others the rest (:func:`_partition`)."""
     n = hi - lo
     W = np.zeros(_ROWS * BLOCK)  # the block's working set (see _RS..)
     W2 = W.reshape((_ROWS, BLOCK))  # the same memory as rows; views of it below
@@ -478,6 +506,7 @@ def _run_block(lo, hi, state0, t0, dt, n_steps, record_every, knot_t, knot_m, pa
     PM = W2[_RPM:_RHM]
     HM = W2[_RHM:_RMODE]
     MODE = W2[_RMODE]
+    perm = np.arange(n)  # slot -> vehicle offset in the block
     for i in range(n):
         for j in range(VECTOR_FIELDS):
             P[j, i] = params[lo + i, j]
@@ -491,26 +520,26 @@ def _run_block(lo, hi, state0, t0, dt, n_steps, record_every, knot_t, knot_m, pa
     s_one = np.empty(6)
     nxt = np.empty(6)
     varying = knot_t.shape[0] > 1
-    _torques_block(t0, knot_t, knot_m, lo, n, False, MA)
+    _torques_block(t0, knot_t, knot_m, lo, perm, n, False, MA)
     MB[:] = MA
     MC[:] = MA
     for i in range(n):
         for j in range(6):
             out[0, lo + i, j] = S[j, i]
+    n_roll = _partition(MODE, n, W2, P, perm, held)
     rec = 1
     count = 0
-    redo = np.empty(n, dtype=np.int64)  # this step's vehicles for the scalar kernel
-    any_held = _any_held(MODE, n)
+    redo = np.empty(n, dtype=np.int64)  # this step's slots for the scalar kernel
     for step in range(n_steps):
         t = t0 + step * dt
         if varying:
-            _torques_block(t, knot_t, knot_m, lo, n, False, MA)
-            _torques_block(t + 0.5 * dt, knot_t, knot_m, lo, n, False, MB)
-            _torques_block(t + dt, knot_t, knot_m, lo, n, True, MC)
-        if any_held:  # a vehicle with a wheel at rest: the held modes' loop
-            _vector_step_held(n, dt, Q, W, O)
-        else:
-            _vector_step(n, dt, Q, W, O)
+            _torques_block(t, knot_t, knot_m, lo, perm, n, False, MA)
+            _torques_block(t + 0.5 * dt, knot_t, knot_m, lo, perm, n, False, MB)
+            _torques_block(t + dt, knot_t, knot_m, lo, perm, n, True, MC)
+        if n_roll > 0:
+            _vector_step(0, n_roll, dt, Q, W, O)
+        if n_roll < n:  # vehicles with a wheel at rest: the held modes' loop
+            _vector_step_held(n_roll, n, dt, Q, W, O)
         n_redo = 0
         for i in range(n):
             if flag[i] > 0.5:
@@ -520,9 +549,10 @@ def _run_block(lo, hi, state0, t0, dt, n_steps, record_every, knot_t, knot_m, pa
         # turns) from the step's start, their results written over the vector loop's in O
         for r in range(n_redo):
             i = redo[r]
+            k = lo + perm[i]
             for j in range(6):
                 s_one[j] = S[j, i]
-            res = K.rk4_step_events(s_one, t, dt, knot_t, knot_m, lo + i, params[lo + i], nxt)
+            res = K.rk4_step_events(s_one, t, dt, knot_t, knot_m, k, params[k], nxt)
             held[i] = res[1]
             for j in range(6):
                 O2[_OS + j, i] = nxt[j]
@@ -537,20 +567,21 @@ def _run_block(lo, hi, state0, t0, dt, n_steps, record_every, knot_t, knot_m, pa
         for i in range(n):
             C[i] = O2[_OC, i]
             Sn[i] = O2[_OSN, i]
-        if n_redo:
-            for r in range(n_redo):
-                _load_mode(params[lo + redo[r]], S, redo[r], SK, PM, HM, MODE)
-            any_held = _any_held(MODE, n)
+        for r in range(n_redo):
+            _load_mode(params[lo + perm[redo[r]]], S, redo[r], SK, PM, HM, MODE)
         count += 1
         if count == record_every:
             count = 0
             for i in range(n):
+                k = lo + perm[i]
                 for j in range(6):
-                    out[rec, lo + i, j] = S[j, i]
-                stuck[rec - 1, lo + i] = held[i]
+                    out[rec, k, j] = S[j, i]
+                stuck[rec - 1, k] = held[i]
             rec += 1
         for r in range(n_redo):
             held[redo[r]] = False
+        if n_redo:  # a mode changed only here: the slots reordered after the records
+            n_roll = _partition(MODE, n, W2, P, perm, held)
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy", nogil=True)
