@@ -1,7 +1,9 @@
-"""The background compilation of `mecanum reproduce` (studies.precompile): the child compiles
-only functions no earlier section compiles, a warm cache or the switch starts no child, and
-a failing or hanging child is ended and changes nothing; the tracking loop compiles no
-literal specialisation of the kernels it shares with the batch runs."""
+"""The background compilation of `mecanum reproduce` (studies.precompile): each child compiles
+only its own family of functions (tracking: nothing of the dynamics; dynamics: nothing
+else), the quick run compiles nothing of the dynamics before it waits for its child, a warm
+cache or the switch starts no child, and a failing or hanging child is ended and changes
+nothing; the tracking loop compiles no literal specialisation of the kernels it shares with
+the batch runs."""
 
 from __future__ import annotations
 
@@ -41,14 +43,96 @@ def test_the_child_compiles_its_targets_and_nothing_of_the_dynamics():
     assert out.strip() == "[] []", out
 
 
+# every compiled function of the package that this process compiled or loaded
+_TOUCHED = """
+import sys, numba
+def touched():
+    out = []
+    for name, mod in list(sys.modules.items()):
+        if not name.startswith("mecanum"):
+            continue
+        for attr, obj in vars(mod).items():
+            if (isinstance(obj, numba.core.registry.CPUDispatcher) and obj.overloads
+                    and obj.py_func.__module__ == name):
+                out.append(name + "." + attr)
+    return sorted(set(out))
+"""
+
+_DYNAMICS_CHILD = (
+    _TOUCHED
+    + """
+from mecanum.studies import precompile
+precompile.compile_dynamics_kernels()
+other = [n for n in touched() if not n.startswith("mecanum.dynamics.")]
+missing = [d.__name__ for d in precompile.dynamics_kernels() if not d.overloads]
+print(other, missing)
+"""
+)
+
+
+def test_the_dynamics_child_compiles_its_targets_and_nothing_else():
+    """The quick run's child: the dynamics kernels, nothing of the controller and tracking
+    kernels that the run compiles meanwhile."""
+    out = subprocess.run(
+        [sys.executable, "-c", _DYNAMICS_CHILD], capture_output=True, text=True, check=True
+    ).stdout
+    assert out.strip() == "[] []", out
+
+
+_QUICK_BEFORE_WAIT = (
+    _TOUCHED
+    + """
+import tempfile
+from pathlib import Path
+from mecanum.studies import precompile
+from mecanum.studies import reproduce as R
+
+class Reached(Exception):
+    pass
+
+class Stop(precompile.Precompile):
+    def wait(self, timeout_s=precompile.WAIT_S):
+        print([n for n in touched() if n.startswith("mecanum.dynamics.")])
+        raise Reached
+
+started = []
+def start(group, *args):
+    started.append(group)
+    return Stop()
+
+precompile.start = start
+try:
+    R.reproduce(Path(tempfile.mkdtemp()) / "out", quick=True)
+except Reached:
+    print(started)
+"""
+)
+
+
+def test_the_quick_run_compiles_nothing_of_the_dynamics_before_it_waits():
+    """What `reproduce --quick` does before its first wait (Table 1, the adhesion and
+    rolling tables, the controller's kernels and figures) runs while the dynamics child
+    compiles: it must not call (so, cold, compile) any function of mecanum.dynamics."""
+    out = subprocess.run(
+        [sys.executable, "-W", "ignore", "-c", _QUICK_BEFORE_WAIT],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    assert out.split() == ["[]", "['dynamics']"], out
+
+
 def test_no_child_when_switched_off_or_nothing_to_compile(monkeypatch):
     monkeypatch.setenv(precompile.ENV_SWITCH, "0")
     assert precompile.start("tracking", SCENARIO).proc is None
+    assert precompile.start("dynamics").proc is None
     monkeypatch.delenv(precompile.ENV_SWITCH)
     precompile.compile_tracking_kernels(SCENARIO)  # compiled (or loaded) in this process: warm
-    with precompile.start("tracking", SCENARIO) as bg:
-        assert bg.proc is None
-        assert bg.wait() is False
+    precompile.compile_dynamics_kernels()
+    for group, args in (("tracking", (SCENARIO,)), ("dynamics", ())):
+        with precompile.start(group, *args) as bg:
+            assert bg.proc is None
+            assert bg.wait() is False
 
 
 def test_a_failing_or_hanging_child_is_reported_and_ended():

@@ -45,12 +45,12 @@ def register(app: typer.Typer) -> None:
         from rich.console import Console
         from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-        from ..studies.reproduce import reproduce
+        from ..studies.reproduce import progress_steps, reproduce
 
         check_parallel(workers, scheduler)  # before any work (and without the Dask extra)
         out = output_dir(out)
         console = Console(stderr=True)
-        steps = 10
+        steps = progress_steps(quick)
         with Progress(
             TextColumn("[bold]{task.description}"),
             BarColumn(),

@@ -100,7 +100,11 @@ def _run(
     rates = np.empty((st.shape[0], 4))
     mres = np.empty((st.shape[0], 4))
     acc = np.empty((st.shape[0], 3))
-    K.outputs(st, mm, p, rates, mres, acc)
+    stuck = np.empty((st.shape[0], 4), dtype=np.bool_)
+    # outputs_block over the whole run is what K.outputs computes; called from here with
+    # the argument types of the derived signals' call, it is the specialisation those
+    # compile anyway (K.outputs compiled it a second time, for its literal first row)
+    K.outputs_block(st, mm, p, 0, st.shape[0], rates, mres, acc, stuck)
     t = np.arange(st.shape[0]) * dt_s
     pm = np.sum(mm * rates, axis=1)
     pr = np.sum(mres * rates, axis=1)

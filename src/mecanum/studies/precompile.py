@@ -1,26 +1,34 @@
-"""Background compilation for `mecanum reproduce`: a second process compiles the numba
-functions of the report's controller and tracking section (Figs. 9-13) into numba's
-on-disk cache while the first sections run.
+"""Background compilation for `mecanum reproduce`: a second process compiles one family of
+the report's numba functions into numba's on-disk cache while the run does other work.
 
 With a cold cache most of a reproduce run is numba compiling, one function after the
-other on one core. The fuzzy inference, the tracking law and the path projection
-(:data:`TRACKING_KERNELS`) share no compiled function with the dynamics kernels that the
-sections before them compile, so a child process (``python -m mecanum.studies.precompile
-tracking SCENARIO``) compiles them meanwhile on the other core; the run waits for it
-(:meth:`Precompile.wait`) when it reaches them and loads them from the cache.
+other on one core. Two families share no compiled function: the controller and tracking
+kernels of Figs. 9-13 (:data:`GROUPS` "tracking": the fuzzy inference, the tracking law,
+the path projection) and the dynamics kernels (group "dynamics": the scalar exact/printed
+kernel, its derived outputs, the validity pass). A child process (``python -m
+mecanum.studies.precompile GROUP [ARG ...]``) compiles one family while the run compiles
+the other; the run waits for it (:meth:`Precompile.wait`) before its first call of a
+function of the child's family and then loads them from the cache:
+
+* the full run starts a "tracking" child and compiles the dynamics itself (its sections
+  before Figs. 9-13 need them, and much more of them than the child compiles);
+* the quick run starts a "dynamics" child (the scalar kernel is most of a quick run's
+  compilation) and compiles the tracking kernels and draws the controller's figures itself
+  meanwhile, before its first section that simulates.
 
 Why the numbers cannot change, and what can go wrong:
 
 * the child compiles the same functions from the same sources (the parent's package
   directory first on its path) for the same argument types, by the same calls the report
-  makes (:func:`compile_tracking_kernels`), into the same cache (inherited environment,
-  ``NUMBA_CACHE_DIR`` included). Loading a cached function gives the machine code that
-  compiling it gives, and a cache entry built for other types is never picked;
+  makes (:func:`compile_tracking_kernels`, :func:`compile_dynamics_kernels`), into the same
+  cache (inherited environment, ``NUMBA_CACHE_DIR`` included). Loading a cached function
+  gives the machine code that compiling it gives, and a cache entry built for other types
+  is never picked;
 * numba writes each cache file through a temporary file and an atomic rename, but two
   processes adding different signatures of one function at the same time can lose an index
-  entry or share a data file name; hence the child compiles nothing the parent compiles
-  before waiting for it (no function of :mod:`mecanum.dynamics`), and the parent waits
-  for it (or ends it) before it calls any of them;
+  entry or share a data file name; hence the child compiles nothing of the other family
+  (the tests check both children and the quick run's work before it waits), and the
+  parent compiles nothing of the child's family before waiting for it (or ending it);
 * if the child fails, is slower than :data:`WAIT_S` or cannot start, the run compiles
   what it needs itself, as without it: the child only saves time;
 * no child when there is nothing to compile (every target cached: a warm run costs no
@@ -38,9 +46,9 @@ from pathlib import Path
 ENV_SWITCH = "MECANUM_BACKGROUND_COMPILE"
 
 #: How long the run waits for the child before it ends it and compiles itself [s]. Our
-#: choice: the child's work takes about 10 s of one core on a 2-core machine; 300 s only
-#: bounds a child that hangs, and waiting for a child that is still compiling never costs
-#: more than compiling the same functions after it.
+#: choice: the child's work takes 10-25 s of one core on a 2-core machine (tracking,
+#: dynamics); 300 s only bounds a child that hangs, and waiting for a child that is still
+#: compiling never costs more than compiling the same functions after it.
 WAIT_S = 300.0
 
 
@@ -75,9 +83,58 @@ def compile_tracking_kernels(scenario: str | Path) -> None:
     ctrl.fuzzy_system().evaluate_batch(np.zeros((1, 2)))  # batch_flat
 
 
+def dynamics_kernels() -> tuple:
+    """The compiled functions of :mod:`mecanum.dynamics` that a quick report calls (their
+    top-level entries; their callees come with them): the scalar batch kernel, the
+    initial-stuck test, the torque schedule, the right-hand side and the wheel terms of the
+    steady states, the derived outputs and contact forces, the validity pass."""
+    from ..dynamics import contact
+    from ..dynamics import kernel as K
+
+    return (
+        K.rk4_batch_serial,
+        K.is_stuck,
+        K.schedule_values,
+        K.deriv,
+        K.wheel_terms,
+        K.outputs_block,
+        contact._outputs,
+        contact._contact_pass,
+        contact._extent_pass,
+    )
+
+
+def compile_dynamics_kernels() -> None:
+    """Compile :func:`dynamics_kernels` by the calls the report's quick sections make (a
+    small batch of both no-slip models from rest with its derived signals, as the
+    roller-angle study and the errata; a run under a callable drive with its validity
+    check, as the tracking runs through simulate(); the steady twist and steady torques of
+    the efficiency and authority tables), each on a tiny input: the public entry points
+    marshal their arguments (float64 C arrays, int64 and float scalars), so these are the
+    same argument types and the same cache entries. Nothing outside
+    :mod:`mecanum.dynamics` is compiled (a test checks it)."""
+    import numpy as np
+
+    from ..simulate import simulate, simulate_batch
+    from ..surface import surface_preset
+    from ..vehicle import paper_table_1
+    from .efficiency import steady_torques, steady_twist
+
+    v, s = paper_table_1(), surface_preset("concrete")
+    batch = simulate_batch([v, v], s, np.full(4, 0.1), 0.002, 1e-3, model=["exact", "paper"])
+    for tr in batch.trajectories:  # is_stuck, schedule_values, the derived signals
+        tr.motor_power  # noqa: B018 - the access computes the derived signals
+    simulate(v, s, lambda t, x: np.full(4, 0.1), 0.002, 1e-3)  # the validity pass
+    steady_twist(v, s, np.full(4, 0.1), (1.0, 0.0, 0.0))  # deriv
+    steady_torques(v, s, (0.5, 0.0, 0.0))  # wheel_terms
+
+
 #: Groups of work a child can be asked for: name -> (dispatchers it compiles, how (called
 #: with the group's arguments)).
-GROUPS = {"tracking": (tracking_kernels, compile_tracking_kernels)}
+GROUPS = {
+    "tracking": (tracking_kernels, compile_tracking_kernels),
+    "dynamics": (dynamics_kernels, compile_dynamics_kernels),
+}
 
 
 class Precompile:
@@ -121,9 +178,9 @@ def _needed(group: str) -> bool:
 
 
 def start(group: str, *args: str | Path) -> Precompile:
-    """Start a child compiling ``group`` (with the arguments ``args``, e.g. the tracking
-    scenario file); without one (``proc`` None) if there is nothing to gain (see the module
-    docstring) or it cannot start."""
+    """Start a child compiling ``group`` (with the arguments ``args``: the tracking scenario
+    file for "tracking", none for "dynamics"); without one (``proc`` None) if there is
+    nothing to gain (see the module docstring) or it cannot start."""
     if os.environ.get(ENV_SWITCH, "1") == "0":
         return Precompile()
     try:

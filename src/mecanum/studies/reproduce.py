@@ -178,6 +178,13 @@ class Setting:
     #: simulate(), on the kernels the rest of the run compiles anyway: no closed loop to
     #: compile, the same result; quick mode, to cut its cold start)
     tracking_engine: str = "compiled"
+    #: which kernels a second process compiles on a cold cache (:mod:`.precompile`):
+    #: "tracking" (the controller and tracking kernels, while this process compiles the
+    #: dynamics in the sections before Figs. 9-13) or "dynamics" (the dynamics kernels,
+    #: while this process compiles the controller's kernels and draws its figures first;
+    #: quick mode, where the dynamics kernel is most of the compilation). The results do
+    #: not depend on it.
+    background: str = "tracking"
 
     def describe(self) -> str:
         """One sentence for the report: what this setting ran."""
@@ -235,8 +242,9 @@ FULL = Setting(
 #: The quick look (our choice: three angles around the paper's two on concrete, a 10 s
 #: Fig. 13 run recorded every 10 ms, no extra paths, no reference check, synthetic trials
 #: on two floors, only the paper's figures, no wheel-slip or MuJoCo section, tracking
-#: through simulate() so that no compiled closed loop is built): at most a third of FULL
-#: warm; cold, both compile the same kernels (bench_reproduce.py).
+#: through simulate() so that no compiled closed loop is built; on a cold cache the
+#: dynamics kernels compile in a second process while this one compiles the controller's:
+#: bench_reproduce.py measures its share of the full run).
 QUICK = Setting(
     "quick",
     QUICK_ANGLES_DEG,
@@ -251,7 +259,26 @@ QUICK = Setting(
     slip_section=False,
     validation=False,
     tracking_engine="simulate",
+    background="dynamics",
 )
+
+
+def progress_steps(quick: bool = False) -> int:
+    """How many steps :func:`reproduce` reports to ``progress`` before "report" (the
+    sections, and in quick mode the controller step before the first simulation)."""
+    return 10 + ((QUICK if quick else FULL).background == "dynamics")
+
+
+def _tracking_scenario(toml: Path, setting: Setting) -> Any:
+    """The Fig. 13 tracking scenario with the setting's duration and recording stride."""
+    from ..tracking import load_tracking_scenario
+
+    update: dict[str, Any] = {}
+    if setting.tracking_duration_s:
+        update["duration_s"] = setting.tracking_duration_s
+    if setting.tracking_record_every:
+        update["record_every"] = setting.tracking_record_every
+    return load_tracking_scenario(toml).model_copy(update=update)
 
 
 def reproduce(
@@ -280,12 +307,7 @@ def reproduce(
     from ..plots import save
     from ..plots.schematic import plot_torque_patterns
     from ..plots.tracking import plot_tracking_path
-    from ..tracking import (
-        comparison_table,
-        load_tracking_scenario,
-        run_tracking,
-        write_tracking_outputs,
-    )
+    from ..tracking import comparison_table, run_tracking, write_tracking_outputs
     from . import precompile
     from .errata import run_errata
     from .roller_angle import run_roller_angle_study
@@ -323,11 +345,12 @@ def reproduce(
 
         return _T()
 
-    # a cold cache: the controller and tracking kernels compile in a second process
-    # meanwhile (precompile; the results do not depend on it)
+    # a cold cache: one family of kernels compiles in a second process meanwhile
+    # (precompile, Setting.background; the results do not depend on it)
     tracking_toml = data_file("track_sinusoid.toml")
+    bg_args = (tracking_toml,) if setting.background == "tracking" else ()
     with (
-        precompile.start("tracking", tracking_toml) as background,
+        precompile.start(setting.background, *bg_args) as background,
         staged_output_dir(out) as stage,
     ):
         # ---- Table 1 and the vehicle ---------------------------------------------------
@@ -459,6 +482,17 @@ def reproduce(
                 "Full tables (CSV) beside this report:",
             )
 
+        # ---- the controller first while the dynamics compile in the background ----------
+        # (no function of mecanum.dynamics before the wait: a test checks it)
+        if setting.background == "dynamics":
+            with timed("Figs. 9-12: controller kernels and figures"):
+                precompile.compile_tracking_kernels(tracking_toml)
+                if not setting.all_figures:
+                    _controller_figures(
+                        _tracking_scenario(tracking_toml, setting), stage / "tracking"
+                    )
+            background.wait()  # the dynamics kernels are in the cache now (or it was ended)
+
         # ---- Figs. 5-7 -------------------------------------------------------------------
         with timed("Figs. 5-7: roller-angle study"):
             study = run_roller_angle_study(
@@ -514,21 +548,17 @@ def reproduce(
 
         # ---- Figs. 9-13: controller and tracking -----------------------------------------
         with timed("Figs. 9-13: fuzzy controller and tracking"):
-            background.wait()  # its kernels are in the cache now (or it was ended)
-            sc = load_tracking_scenario(tracking_toml)
-            update: dict[str, Any] = {}
-            if setting.tracking_duration_s:
-                update["duration_s"] = setting.tracking_duration_s
-            if setting.tracking_record_every:
-                update["record_every"] = setting.tracking_record_every
-            sc = sc.model_copy(update=update)
+            background.wait()  # its kernels are in the cache now (or it was ended; or done)
+            sc = _tracking_scenario(tracking_toml, setting)
             fuzzy = run_tracking(sc, controller="fuzzy", engine=setting.tracking_engine)
             pid = run_tracking(sc, controller="pid", engine=setting.tracking_engine)
             tdir = stage / "tracking"
             if setting.all_figures:
                 write_tracking_outputs(fuzzy, tdir, others=[pid])
             else:
-                _quick_tracking_outputs(fuzzy, pid, tdir)
+                _quick_tracking_outputs(
+                    fuzzy, pid, tdir, controller_figures=setting.background != "dynamics"
+                )
             save(
                 plot_tracking_path(
                     [fuzzy, pid],
@@ -1053,10 +1083,11 @@ def _paper_roller_figures(folder: Path, summary: pd.DataFrame) -> None:
             save(fig, folder / name)
 
 
-def _quick_tracking_outputs(fuzzy: Any, pid: Any, folder: Path) -> None:
-    """Quick mode: the tracking tables and the controller's figures (Figs. 9-12) only."""
-    from ..plots import save
-    from ..plots import tracking as P
+def _quick_tracking_outputs(
+    fuzzy: Any, pid: Any, folder: Path, controller_figures: bool = True
+) -> None:
+    """Quick mode: the tracking tables and (unless drawn before, :func:`_controller_figures`)
+    the controller's figures (Figs. 9-12) only."""
     from ..tracking import comparison_table
 
     df = fuzzy.to_dataframe()
@@ -1073,7 +1104,22 @@ def _quick_tracking_outputs(fuzzy: Any, pid: Any, folder: Path) -> None:
             "rules": list(fuzzy.controller.design.rule_texts()),
         },
     )
-    system = fuzzy.controller.design.system()
+    if controller_figures:
+        _draw_controller_figures(fuzzy.controller.design.system(), folder)
+
+
+def _controller_figures(sc: Any, folder: Path) -> None:
+    """Quick mode: Figs. 9-12 of the scenario's fuzzy controller, before any tracking run:
+    the controller the tracking section runs (``run_tracking`` builds the same one from the
+    same scenario) depends on the vehicle and the scenario only, not on a run."""
+    _draw_controller_figures(sc.build_controller("fuzzy").design.system(), folder)
+
+
+def _draw_controller_figures(system: Any, folder: Path) -> None:
+    """memberships.png (Figs. 9-11) and control_surface.png (Fig. 12) of ``system``."""
+    from ..plots import save
+    from ..plots import tracking as P
+
     save(P.plot_controller_memberships(system), folder / "memberships.png")
     # a 21 x 21 grid (full mode: 41 x 41) shows the same surface at a third of the cost
     save(P.plot_controller_surfaces(system, n=21), folder / "control_surface.png")
