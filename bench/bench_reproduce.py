@@ -9,8 +9,9 @@ shared machine wall time also counts the waiting).
 Each run's per-step wall times (its reproduce.json) are printed too, and the ratios
 without the optional MuJoCo section (present only where the ``mujoco`` extra is installed).
 A third cold ``--quick`` run with ``MECANUM_BACKGROUND_COMPILE=0`` is the baseline of the
-background compilation (studies/precompile.py: a second process compiles the tracking
-kernels while the first sections run); it pays off only where a second core is free.
+background compilation (studies/precompile.py: a second process compiles the dynamics
+kernels while the quick run compiles the controller's, the tracking kernels while the full
+run compiles the dynamics); it pays off only where a second core is free.
 Merges ``{"reproduce": {...}}`` into ``bench/results.json``.
 Run: ``python bench/bench_reproduce.py`` (about 3 minutes).
 """

@@ -300,21 +300,32 @@ def reproduce(
         command_line: recorded in the report (default: this process's argv).
         workers, scheduler: run the roller-angle batch on Dask (see ``mecanum study``).
     """
-    from .. import __version__
-    from ..identify import identify, load_trials
-    from ..identify.report import results_table, write_outputs
-    from ..identify.synthetic import synthetic_trials
-    from ..plots import save
-    from ..plots.schematic import plot_torque_patterns
-    from ..plots.tracking import plot_tracking_path
-    from ..tracking import comparison_table, run_tracking, write_tracking_outputs
     from . import precompile
-    from .errata import run_errata
-    from .roller_angle import run_roller_angle_study
+
+    setting = QUICK if quick else FULL
+    # a cold cache: one family of kernels compiles in a second process meanwhile
+    # (precompile, Setting.background; the results do not depend on it), started before
+    # the imports below: a cold quick run waits for this child
+    tracking_toml = data_file("track_sinusoid.toml")
+    bg_args = (tracking_toml,) if setting.background == "tracking" else ()
+    background = precompile.start(setting.background, *bg_args)
+    try:
+        from .. import __version__
+        from ..identify import identify, load_trials
+        from ..identify.report import results_table, write_outputs
+        from ..identify.synthetic import synthetic_trials
+        from ..plots import save
+        from ..plots.schematic import plot_torque_patterns
+        from ..plots.tracking import plot_tracking_path
+        from ..tracking import comparison_table, run_tracking, write_tracking_outputs
+        from .errata import run_errata
+        from .roller_angle import run_roller_angle_study
+    except BaseException:
+        background.close()
+        raise
 
     step = progress or _noop
     out = Path(out)
-    setting = QUICK if quick else FULL
     vehicle = paper_table_1()
     result = ReproduceResult(out_dir=out)
     cmd = command_line or " ".join(shlex.quote(a) for a in ["mecanum", *sys.argv[1:]])
@@ -345,14 +356,7 @@ def reproduce(
 
         return _T()
 
-    # a cold cache: one family of kernels compiles in a second process meanwhile
-    # (precompile, Setting.background; the results do not depend on it)
-    tracking_toml = data_file("track_sinusoid.toml")
-    bg_args = (tracking_toml,) if setting.background == "tracking" else ()
-    with (
-        precompile.start(setting.background, *bg_args) as background,
-        staged_output_dir(out) as stage,
-    ):
+    with background, staged_output_dir(out) as stage:
         # ---- Table 1 and the vehicle ---------------------------------------------------
         with timed("Table 1: vehicle"):
             t1 = table1(vehicle)
