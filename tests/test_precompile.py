@@ -66,17 +66,46 @@ precompile.compile_dynamics_kernels()
 other = [n for n in touched() if not n.startswith("mecanum.dynamics.")]
 missing = [d.__name__ for d in precompile.dynamics_kernels() if not d.overloads]
 print(other, missing)
+
+# then the quick report's own dynamics calls: they must find every specialisation made
+import tempfile, warnings
+import mecanum.dynamics as D
+from mecanum.studies.errata import errata_report
+from mecanum.studies.reproduce import QUICK, data_file, _tracking_scenario
+from mecanum.studies.roller_angle import run_roller_angle_study
+from mecanum.tracking import run_tracking
+
+def signatures():
+    out = {}
+    for name, mod in list(sys.modules.items()):
+        if name.startswith("mecanum.dynamics"):
+            for attr, obj in vars(mod).items():
+                if isinstance(obj, numba.core.registry.CPUDispatcher):
+                    out[name + "." + attr] = len(obj.signatures)
+    return out
+
+before = signatures()
+warnings.simplefilter("ignore")
+run_roller_angle_study((45.0, 50.0), out_dir=tempfile.mkdtemp(), figures=False)
+errata_report(angles_deg=(45.0,))
+sc = _tracking_scenario(data_file("track_sinusoid.toml"), QUICK).model_copy(
+    update={"duration_s": 0.5})
+run_tracking(sc, controller="fuzzy", engine="simulate")
+after = signatures()
+print(sorted(k for k, n in after.items() if n > before.get(k, 0)))
 """
 )
 
 
 def test_the_dynamics_child_compiles_its_targets_and_nothing_else():
     """The quick run's child: the dynamics kernels, nothing of the controller and tracking
-    kernels that the run compiles meanwhile."""
+    kernels that the run compiles meanwhile; and every specialisation that the quick
+    report's roller-angle study, errata and tracking runs call (else the run, having waited
+    for the child, would compile them after it)."""
     out = subprocess.run(
         [sys.executable, "-c", _DYNAMICS_CHILD], capture_output=True, text=True, check=True
     ).stdout
-    assert out.strip() == "[] []", out
+    assert out.split("\n")[:2] == ["[] []", "[]"], out
 
 
 _QUICK_BEFORE_WAIT = (

@@ -108,25 +108,29 @@ def compile_dynamics_kernels() -> None:
     """Compile :func:`dynamics_kernels` by the calls the report's quick sections make (a
     small batch of both no-slip models from rest with its derived signals, as the
     roller-angle study and the errata; a run under a callable drive with its validity
-    check, as the tracking runs through simulate(); the steady twist and steady torques of
-    the efficiency and authority tables), each on a tiny input: the public entry points
-    marshal their arguments (float64 C arrays, int64 and float scalars), so these are the
-    same argument types and the same cache entries. Nothing outside
-    :mod:`mecanum.dynamics` is compiled (a test checks it)."""
+    check, as the tracking runs through simulate(); the right-hand side and the wheel terms
+    of the steady states), each on a tiny input: the public entry points marshal their
+    arguments (float64 C arrays, int64 and float scalars), so these are the same argument
+    types and the same cache entries (a test runs the report's calls after these and finds
+    nothing more to compile). Nothing outside :mod:`mecanum.dynamics` is compiled (a test
+    checks it)."""
     import numpy as np
 
-    from ..simulate import simulate, simulate_batch
+    from ..dynamics import kernel as K
+    from ..simulate import prepare, simulate, simulate_batch
     from ..surface import surface_preset
     from ..vehicle import paper_table_1
-    from .efficiency import steady_torques, steady_twist
 
     v, s = paper_table_1(), surface_preset("concrete")
     batch = simulate_batch([v, v], s, np.full(4, 0.1), 0.002, 1e-3, model=["exact", "paper"])
     for tr in batch.trajectories:  # is_stuck, schedule_values, the derived signals
         tr.motor_power  # noqa: B018 - the access computes the derived signals
     simulate(v, s, lambda t, x: np.full(4, 0.1), 0.002, 1e-3)  # the validity pass
-    steady_twist(v, s, np.full(4, 0.1), (1.0, 0.0, 0.0))  # deriv
-    steady_torques(v, s, (0.5, 0.0, 0.0))  # wheel_terms
+    # the steady-state calls of studies.efficiency (_accel, steady_torques), made here
+    # directly: importing that module would import pandas (0.5 s of this child's start)
+    p = prepare(v, s, "exact", 1e-3)[1]
+    K.deriv(np.zeros(6), np.full(4, 0.1), p, np.empty(6))
+    K.wheel_terms(np.zeros(6), np.zeros(4), p, np.empty(4), np.empty(4))
 
 
 #: Groups of work a child can be asked for: name -> (dispatchers it compiles, how (called
