@@ -20,8 +20,9 @@ def register(app: typer.Typer) -> None:
             typer.Option(
                 help="Quick look: 3 roller angles on concrete, a 10 s tracking run, only the "
                 "paper's figures, no wheel-slip or MuJoCo section (measured on 2 cores: about "
-                "0.3-0.35 of the full run's time warm, 0.45 cold, when both pay the one-time "
-                "compilation)."
+                "0.3 of the full run's time warm; cold, when both pay the one-time "
+                "compilation, 0.45 on a quiet machine to 0.75 on a busy one: compiling the "
+                "dynamics kernel, which every section needs, bounds it)."
             ),
         ] = False,
         workers: Annotated[
@@ -45,12 +46,12 @@ def register(app: typer.Typer) -> None:
         from rich.console import Console
         from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-        from ..studies.reproduce import reproduce
+        from ..studies.reproduce import progress_steps, reproduce
 
         check_parallel(workers, scheduler)  # before any work (and without the Dask extra)
         out = output_dir(out)
         console = Console(stderr=True)
-        steps = 10
+        steps = progress_steps(quick)
         with Progress(
             TextColumn("[bold]{task.description}"),
             BarColumn(),
