@@ -189,23 +189,35 @@ def test_contact_forces_match_newton_euler_constraint_forces():
         np.testing.assert_allclose(tr.contact_force[n], expected, rtol=1e-9, atol=1e-12)
 
 
+#: A schedule whose wheels stick, break loose, reverse and stick again (our choice).
+_STICK_SLIP = TorqueSchedule(
+    np.array([0.0, 0.5, 1.0, 1.5, 2.0]),
+    np.array(
+        [[0.09] * 4, [0.0] * 4, [0.09, -0.09, 0.09, -0.09], [0.0] * 4, [0.02, 0.09, 0.02, 0.09]]
+    ),
+)
+
+
+@pytest.mark.parametrize("model", ["exact", "paper"])
 @pytest.mark.parametrize(
     "drive",
     [
         [0.09, 0.12, 0.09, 0.12],  # within the adhesion, wheels breaking loose from rest
         TorqueSchedule(np.array([0.0, 1.0]), np.array([[0.05] * 4, [1.0] * 4])),  # exceeds
         [-0.02, 0.02, 0.02, -0.02],  # below breakaway: held at rest (stalled)
+        [0.0, 0.0, 0.0, 0.0],  # at rest, no torque: every use is 0
+        _STICK_SLIP,
     ],
 )
-def test_validity_check_without_derived_arrays_matches_them(drive):
-    """simulate()'s validity check (max adhesion use and its first excess, by the blocked
-    pass that keeps no arrays) gives the numbers of the derived signals' arrays, bitwise,
-    and leaves those arrays to be made when first read."""
+def test_validity_check_without_derived_arrays_matches_them(drive, model):
+    """simulate()'s validity check (max adhesion use and its first excess, by the
+    screened pass that keeps no arrays) gives the numbers of the derived signals' arrays,
+    bitwise, and leaves those arrays to be made when first read."""
     import warnings
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        tr = simulate(paper_table_1(), SURFACE_PRESETS["concrete"], drive, 2.0, 1e-3)
+        tr = simulate(paper_table_1(), SURFACE_PRESETS["concrete"], drive, 3.0, 1e-3, model=model)
     assert "_derived" not in tr.__dict__  # the check made no derived arrays
     top, first = tr._adhesion_extent
     use = tr.adhesion_use
@@ -215,6 +227,36 @@ def test_validity_check_without_derived_arrays_matches_them(drive):
     v = tr.validity()
     assert v["max_adhesion_use"] == np.max(use)
     assert v["adhesion_exceeded_from_s"] == (None if first is None else tr.t[first])
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_adhesion_extent_matches_the_arrays_on_arbitrary_samples(seed):
+    """The screened extent pass (contact._extent_pass: a bound first, the law's divisions
+    only where it cannot decide) against the derived arrays, bitwise, on samples that are
+    no trajectory: random twists (some wheels at rest, some samples held), torques and
+    adhesion, so that the maximum and the first excess fall anywhere; also with a NaN."""
+    from mecanum.dynamics import contact, get_model
+
+    rng = np.random.default_rng(seed)
+    n = 3000
+    veh = paper_table_1(roller_angle_deg=rng.uniform(20.0, 60.0, 4))
+    surf = Surface("s", 0.2, 0.05, rng.uniform(0.05, 0.6), rng.uniform(0.05, 0.6))
+    _, row, veh = prepare(veh, surf, "exact", 1e-3)
+    params = get_model("exact").wrap(row)
+    states = np.zeros((n, 6))
+    states[:, 3:] = rng.normal(0.0, 0.3, (n, 3)) * rng.integers(0, 2, (n, 1))  # half at rest
+    torques = rng.normal(0.0, 0.01, (n, 4)) * np.exp(rng.normal(0.0, 1.0, (n, 1)))
+    held = rng.random(n) < 0.05
+    for case in ("plain", "small", "nan"):
+        if case == "small":  # the resistance's share dominates (seed 0: no use above 1)
+            torques *= 0.01
+        if case == "nan":
+            states[n // 2, 4] = np.nan
+        use = contact.derived_signals(states, torques, held, params, veh, surf)["adhesion_use"]
+        over = np.any(use > 1.0, axis=1)
+        top, first = contact.adhesion_extent(states, torques, held, params, veh, surf)
+        assert np.array_equal(top, np.max(use), equal_nan=True)
+        assert first == (int(np.argmax(over)) if np.any(over) else None)
 
 
 # ---- closed forms of straight motion (docs/design.md 3) ---------------------------------------

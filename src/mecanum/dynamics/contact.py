@@ -18,8 +18,10 @@ and use > 1 marks where the no-slip model stops being valid (the wheel would sli
 :func:`derived_signals` computes every recorded output of a run in two compiled passes
 (:func:`.kernel.outputs_block`, then :func:`_contact_pass`) that write the result arrays
 directly: no numpy temporaries (for a long run, the page faults of fresh temporaries cost
-more than the arithmetic). :func:`adhesion_extent` runs the same passes block by block
-and keeps only what a run's validity check needs. :func:`contact_forces` and
+more than the arithmetic). :func:`adhesion_extent` keeps only what a run's validity
+check needs (the maximum use and its first excess): the same arithmetic per sample in
+registers, the law's divisions and square root only where a cheaper upper bound cannot
+rule a wheel out (:func:`_extent_pass`). :func:`contact_forces` and
 :func:`adhesion_use` are the same law on arrays, for callers with their own signals.
 """
 
@@ -34,6 +36,7 @@ from ..surface import Surface
 from ..vehicle import Vehicle
 from . import kernel as K
 from .layout import PackedRow
+from .pointers import data_pointer
 
 
 def contact_forces(
@@ -60,19 +63,53 @@ def adhesion_use(f_long: np.ndarray, f_lat: np.ndarray, vehicle: Vehicle, surfac
     return np.sqrt(u * u + w * w)  # not np.hypot: 10x its speed; no overflow at these sizes
 
 
-#: Samples per block of :func:`adhesion_extent` (scratch that stays in the cache; our
-#: choice).
-EXTENT_BLOCK = 256
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+def _law(jw, j1, r_cos, cos_d, s_sin_d, lim_lon, lim_lat):
+    """The law's per-wheel constants (:func:`_law_arrays`, C-contiguous) as a tuple of
+    pointers (:mod:`.pointers`) for the leaves below: binding a pointer in a per-sample
+    loop costs nothing, binding an array a reference count. ``jw`` is (4, 3): Jw_ij is
+    element 3 i + j."""
+    return (
+        data_pointer(jw),
+        data_pointer(j1),
+        data_pointer(r_cos),
+        data_pointer(cos_d),
+        data_pointer(s_sin_d),
+        data_pointer(lim_lon),
+        data_pointer(lim_lat),
+    )
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+def _spin_balance(law, i, torque, mres, a0, a1, a2):
+    """R lambda cos(delta) of wheel i, M - M_res - J1 phi_ddot [N m] (module docstring),
+    from its torque and resistance moment [N m] and the body acceleration a0..a2 (the
+    wheel acceleration Jw a summed left to right, as :func:`contact_forces`)."""
+    jw = law[0]
+    wacc = jw[3 * i] * a0 + jw[3 * i + 1] * a1 + jw[3 * i + 2] * a2
+    return torque - mres - law[1][i] * wacc
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+def _wheel_contact(law, i, spin):
+    """The contact law of the module docstring for wheel i from its spin balance
+    (:func:`_spin_balance`) [N m]: (F_long, F_lat) [N] and the adhesion use [-]. The same
+    arithmetic, in the same order, as :func:`contact_forces` and :func:`adhesion_use`."""
+    lam = spin / law[2][i]
+    f_long = lam * law[3][i]
+    f_lat = lam * law[4][i]
+    u = f_long / law[5][i]
+    w = f_lat / law[6][i]
+    return f_long, f_lat, math.sqrt(u * u + w * w)
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
 def _contact_pass(torques, held, lo, hi, jw, j1, r_cos, cos_d, s_sin_d, lim_lon, lim_lat, out):
-    """The contact law of the module docstring for the samples lo..hi-1 of a run, in place
-    in rows 0..hi-lo-1 of the kernel's outputs (``out``: rates, resistance, accel,
-    stuck_wheels, force (n, 4, 2), use). A sample held at rest (``held``) gets every wheel
-    stuck, zero rates and accelerations first. The same arithmetic, in the same order, as
-    :func:`contact_forces` and :func:`adhesion_use` (the wheel acceleration Jw a summed
-    left to right)."""
+    """:func:`_wheel_contact` for the samples lo..hi-1 of a run, in place in rows
+    0..hi-lo-1 of the kernel's outputs (``out``: rates, resistance, accel, stuck_wheels,
+    force (n, 4, 2), use). A sample held at rest (``held``) gets every wheel stuck, zero
+    rates and accelerations first."""
+    law = _law(jw, j1, r_cos, cos_d, s_sin_d, lim_lon, lim_lat)
     rates, mres, accel, stuck, force, use = out
     for j in range(hi - lo):
         n = j + lo
@@ -84,21 +121,16 @@ def _contact_pass(torques, held, lo, hi, jw, j1, r_cos, cos_d, s_sin_d, lim_lon,
             if held[n]:
                 stuck[j, i] = True
                 rates[j, i] = 0.0
-            wacc = jw[i, 0] * accel[j, 0] + jw[i, 1] * accel[j, 1] + jw[i, 2] * accel[j, 2]
-            lam = (torques[n, i] - mres[j, i] - j1[i] * wacc) / r_cos[i]
-            f_long = lam * cos_d[i]
-            f_lat = lam * s_sin_d[i]
-            force[j, i, 0] = f_long
-            force[j, i, 1] = f_lat
-            u = f_long / lim_lon[i]
-            w = f_lat / lim_lat[i]
-            use[j, i] = math.sqrt(u * u + w * w)
+            spin = _spin_balance(
+                law, i, torques[n, i], mres[j, i], accel[j, 0], accel[j, 1], accel[j, 2]
+            )
+            force[j, i, 0], force[j, i, 1], use[j, i] = _wheel_contact(law, i, spin)
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
 def _outputs(n):
-    """Result arrays of n samples for the two passes (rates, resistance, accel, stuck
-    wheels, contact force, adhesion use): a whole run's, or one block's scratch."""
+    """Result arrays of n samples for the two passes of :func:`derived_signals` (rates,
+    resistance, accel, stuck wheels, contact force, adhesion use)."""
     return (
         np.empty((n, 4)),
         np.empty((n, 4)),
@@ -150,31 +182,128 @@ def _pass_inputs(
     )
 
 
+#: Relative slack of :func:`_extent_pass`'s screening bound (our choice: a thousand times
+#: the ~16 roundings by which the bound and the law's own arithmetic can differ, 2e-15).
+SCREEN_RELATIVE = 1e-12
+#: Absolute slack of the screening bound [-] (our choice: far above any subnormal rounding
+#: of either chain, 2^-1074 times the law's constants, far below any use that matters).
+SCREEN_ABSOLUTE = 1e-280
+#: Samples per block of :func:`_extent_pass`'s screening (our choice: a block that cannot
+#: be screened out costs its samples once more; few blocks hold a run's maximum).
+SCREEN_BLOCK = 64
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+def _sample_spins(p, law, states, torques, held, n):
+    """:func:`_spin_balance` of the four wheels at sample n (``p`` a pointer to the
+    parameter row, ``law`` from :func:`_law`): :func:`.kernel.sample_outputs`, with the
+    body acceleration zero for a sample held at rest (as :func:`_contact_pass`)."""
+    m0 = torques[n, 0]
+    m1 = torques[n, 1]
+    m2 = torques[n, 2]
+    m3 = torques[n, 3]
+    _, a0, a1, a2, q0, q1, q2, q3 = K.sample_outputs(
+        p, states[n, 3], states[n, 4], states[n, 5], m0, m1, m2, m3
+    )
+    if held[n]:  # held at rest by the integrator: the body does not accelerate
+        a0 = 0.0
+        a1 = 0.0
+        a2 = 0.0
+    return (
+        _spin_balance(law, 0, m0, q0, a0, a1, a2),
+        _spin_balance(law, 1, m1, q1, a0, a1, a2),
+        _spin_balance(law, 2, m2, q2, a0, a1, a2),
+        _spin_balance(law, 3, m3, q3, a0, a1, a2),
+    )
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+def _bound(spin, k):
+    """Upper bound of a wheel's rounded use^2 from its spin balance (:func:`_extent_pass`):
+    +inf for a NaN, so that it is never screened out."""
+    x = spin * spin * k + SCREEN_ABSOLUTE
+    return x if x == x else math.inf
+
+
+@nb.njit(cache=True, error_model="numpy", nogil=True)
+def _extent_block(p, law, states, torques, held, lo, hi, k, found):
+    """The exact law on the wheels of samples lo..hi-1 that the screening cannot rule out,
+    updating ``found`` = (max use, NaN seen, first sample with use > 1 or -1, threshold)
+    (:func:`_extent_pass`)."""
+    top, nan, first, threshold = found
+    for n in range(lo, hi):
+        spins = _sample_spins(p, law, states, torques, held, n)
+        for i in range(4):
+            spin = spins[i]
+            if _bound(spin, k[i]) < threshold:
+                continue
+            u = _wheel_contact(law, i, spin)[2]
+            if u > top:
+                top = u
+            elif not u <= top:
+                nan = True
+            if first < 0 and u > 1.0:
+                first = n
+            if top >= 0.0:  # else every use so far was NaN: nothing is decided yet
+                threshold = top * top * (1.0 - SCREEN_RELATIVE)
+                if first < 0:
+                    threshold = min(threshold, 1.0)
+    return top, nan, first, threshold
+
+
 @nb.njit(cache=True, error_model="numpy", nogil=True)
 def _extent_pass(states, torques, held, row, jw, j1, r_cos, cos_d, s_sin_d, lim_lon, lim_lat):
-    """(max adhesion use, first sample with use > 1 or -1) of a run, block by block
-    through scratch arrays of :data:`EXTENT_BLOCK` samples (the same two passes as
-    :func:`derived_signals`, nothing of length n kept). NaN if any use is NaN (as np.max)."""
+    """(max adhesion use, first sample with use > 1 or -1) of a run, no array of its
+    length written: the arithmetic of :func:`derived_signals`
+    (:func:`.kernel.sample_outputs`, :func:`_spin_balance`, :func:`_wheel_contact`) where
+    it can matter. NaN if any use is NaN (as np.max).
+
+    A wheel's use squared is spin^2 k with k = ((cos delta / theta_lon N)^2 +
+    (s sin delta / theta_lat N)^2) / (R cos delta)^2, so spin^2 k (1 + SCREEN_RELATIVE) +
+    SCREEN_ABSOLUTE bounds the law's own rounded u^2 + w^2 from above without its
+    divisions and square root. A first pass forms the bound's maximum per block of
+    :data:`SCREEN_BLOCK` samples; the block of the largest then gets the exact law, which
+    sets the threshold (the maximum use squared, shrunk by the same slack, and 1 while no
+    use above 1 is found); a second pass, in order, evaluates the blocks, and in them the
+    wheels, whose bound reaches the threshold: a wheel below it can neither raise the
+    maximum nor be the first excess, so the result is bitwise that of evaluating every
+    wheel (where the maximum is rising to the end of the run, the first pass's seed saves
+    re-evaluating every sample)."""
+    p = data_pointer(row)
+    law = _law(jw, j1, r_cos, cos_d, s_sin_d, lim_lon, lim_lat)
+    k = np.empty(4)
+    for i in range(4):
+        k[i] = (
+            ((cos_d[i] / lim_lon[i]) ** 2 + (s_sin_d[i] / lim_lat[i]) ** 2)
+            / (r_cos[i] * r_cos[i])
+            * (1.0 + SCREEN_RELATIVE)
+        )
     n = states.shape[0]
-    m = min(n, EXTENT_BLOCK)
-    out = _outputs(m)
-    use = out[5]
-    top = -math.inf
-    nan = False
-    first = -1
-    for lo in range(0, n, m):
-        hi = min(n, lo + m)
-        K.outputs_block(states, torques, row, lo, hi, out[0], out[1], out[2], out[3])
-        _contact_pass(torques, held, lo, hi, jw, j1, r_cos, cos_d, s_sin_d, lim_lon, lim_lat, out)
-        for j in range(hi - lo):
-            for i in range(4):
-                u = use[j, i]
-                if u > top:
-                    top = u
-                elif not u <= top:
-                    nan = True
-                if first < 0 and u > 1.0:
-                    first = lo + j
+    n_blocks = (n + SCREEN_BLOCK - 1) // SCREEN_BLOCK
+    block_bound = np.empty(n_blocks)
+    best = 0
+    for b in range(n_blocks):
+        x = -math.inf
+        for j in range(b * SCREEN_BLOCK, min(n, (b + 1) * SCREEN_BLOCK)):
+            s0, s1, s2, s3 = _sample_spins(p, law, states, torques, held, j)
+            x = max(x, _bound(s0, k[0]), _bound(s1, k[1]), _bound(s2, k[2]), _bound(s3, k[3]))
+        block_bound[b] = x
+        if x > block_bound[best]:
+            best = b
+    # the seed: only the maximum is kept from it (the first excess needs the samples in order)
+    top, nan, _, _ = _extent_block(
+        p, law, states, torques, held, best * SCREEN_BLOCK, min(n, (best + 1) * SCREEN_BLOCK),
+        k, (-math.inf, False, 0, -math.inf),
+    )  # fmt: skip
+    threshold = top * top * (1.0 - SCREEN_RELATIVE) if top >= 0.0 else -math.inf
+    found = (top, nan, -1, min(threshold, 1.0))
+    for b in range(n_blocks):
+        if block_bound[b] >= found[3]:
+            found = _extent_block(
+                p, law, states, torques, held, b * SCREEN_BLOCK, min(n, (b + 1) * SCREEN_BLOCK),
+                k, found,
+            )  # fmt: skip
+    top, nan, first, _ = found
     return (math.nan if nan else top), first
 
 

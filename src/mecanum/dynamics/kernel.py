@@ -807,52 +807,84 @@ def rk4_batch_serial(state0, t0, dt, n_steps, record_every, knot_t, knot_m, para
         _run_one(k, state0, t0, dt, n_steps, record_every, knot_t, knot_m, params, out, stuck)
 
 
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+def _wheel_output(p, i, smask, vx, vy, om, g, s):
+    """Resistance moment of wheel i at a recorded sample [N m]: its bounded holding moment
+    ``g`` if it is in the stuck set, else the rolling law at its speed and Coulomb sign."""
+    if (smask >> i) & 1:
+        return g
+    return rolling_moment(p[PRK0 + i], p[PRF0 + i], _v(p, i, vx, vy, om), s)
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+def sample_outputs(p, vx, vy, om, m0, m1, m2, m3):
+    """The mode and outputs of one recorded sample of twist (vx, vy, om) under torques
+    m0..m3 (``p`` a pointer to the parameter row): (stuck set, body acceleration a0..a2,
+    resistance moments q0..q3, the holding moment for a stuck wheel). The mode as the
+    integrator's fast path when the wheels at rest form a full-rank set that holds (or
+    none is at rest), else the full solve. What :func:`outputs_block` records, as values
+    for a pass that keeps only a reduction of them (the adhesion extent)."""
+    bm0, bm1, bm2 = _drive(p, m0, m1, m2, m3)
+    c0, s0 = _sign_or_zero(_v(p, 0, vx, vy, om))
+    c1, s1 = _sign_or_zero(_v(p, 1, vx, vy, om))
+    c2, s2 = _sign_or_zero(_v(p, 2, vx, vy, om))
+    c3, s3 = _sign_or_zero(_v(p, 3, vx, vy, om))
+    smask = c0 | (c1 << 1) | (c2 << 2) | (c3 << 3)
+    a0, a1, a2 = _afree(p, vx, vy, om, bm0, bm1, bm2, smask, s0, s1, s2, s3)
+    if smask != 0 and (
+        p[SM0 + smask] < 0.5 or _margin_simple(p, smask, a0, a1, a2) < 0.0
+    ):  # fmt: skip
+        smask, _, s0, s1, s2, s3 = _mode(p, vx, vy, om, bm0, bm1, bm2)
+        a0, a1, a2 = _afree(p, vx, vy, om, bm0, bm1, bm2, smask, s0, s1, s2, s3)
+    g0 = g1 = g2 = g3 = 0.0
+    if smask != 0:  # (with every wheel rolling, the usual sample, nothing is held)
+        h0, h1, h2, h3 = _hold(p, smask, a0, a1, a2)
+        # the motion follows from the minimum-norm moments (as in the integrator); the
+        # reported holding moments are the ones within the bounds (same motion)
+        g0, g1, g2, g3 = _bounded(p, smask, h0, h1, h2, h3)[:4]
+        for i in range(4):
+            if (smask >> i) & 1:
+                h = _sel(i, h0, h1, h2, h3)
+                a0 -= p[BR0 + i] * h
+                a1 -= p[BR0 + 4 + i] * h
+                a2 -= p[BR0 + 8 + i] * h
+        if smask == 15 and p[IRANK] > 0.5:
+            a0 = 0.0
+            a1 = 0.0
+            a2 = 0.0
+    return (
+        smask,
+        a0,
+        a1,
+        a2,
+        _wheel_output(p, 0, smask, vx, vy, om, g0, s0),
+        _wheel_output(p, 1, smask, vx, vy, om, g1, s1),
+        _wheel_output(p, 2, smask, vx, vy, om, g2, s2),
+        _wheel_output(p, 3, smask, vx, vy, om, g3, s3),
+    )
+
+
 @nb.njit(cache=True, error_model="numpy", nogil=True)
 def outputs_block(states, torques, p, lo, hi, rates, mres, accel, stuck):
     """:func:`outputs_modes` of the samples lo..hi-1, written to rows 0..hi-lo-1 of the
-    outputs (a block of a run: for a pass that keeps only a reduction of them)."""
+    outputs (a block of a run), by :func:`sample_outputs`."""
     p = data_pointer(p)
     for j in range(hi - lo):
         n = j + lo
         vx = states[n, 3]
         vy = states[n, 4]
         om = states[n, 5]
-        bm0, bm1, bm2 = _drive(p, torques[n, 0], torques[n, 1], torques[n, 2], torques[n, 3])
-        # the mode: as the integrator's fast path when the wheels at rest form a full-rank
-        # set that holds (or none is at rest), else the full solve
-        c0, s0 = _sign_or_zero(_v(p, 0, vx, vy, om))
-        c1, s1 = _sign_or_zero(_v(p, 1, vx, vy, om))
-        c2, s2 = _sign_or_zero(_v(p, 2, vx, vy, om))
-        c3, s3 = _sign_or_zero(_v(p, 3, vx, vy, om))
-        smask = c0 | (c1 << 1) | (c2 << 2) | (c3 << 3)
-        a0, a1, a2 = _afree(p, vx, vy, om, bm0, bm1, bm2, smask, s0, s1, s2, s3)
-        if smask != 0 and (
-            p[SM0 + smask] < 0.5 or _margin_simple(p, smask, a0, a1, a2) < 0.0
-        ):  # fmt: skip
-            smask, _, s0, s1, s2, s3 = _mode(p, vx, vy, om, bm0, bm1, bm2)
-            a0, a1, a2 = _afree(p, vx, vy, om, bm0, bm1, bm2, smask, s0, s1, s2, s3)
-        h0, h1, h2, h3 = _hold(p, smask, a0, a1, a2)
-        # the motion follows from the minimum-norm moments (as in the integrator); the
-        # reported holding moments are the ones within the bounds (same motion)
-        g0, g1, g2, g3 = _bounded(p, smask, h0, h1, h2, h3)[:4]
+        smask, a0, a1, a2, q0, q1, q2, q3 = sample_outputs(
+            p, vx, vy, om, torques[n, 0], torques[n, 1], torques[n, 2], torques[n, 3]
+        )
         for i in range(4):
-            v = _v(p, i, vx, vy, om)
             if (smask >> i) & 1:
                 stuck[j, i] = True
                 rates[j, i] = 0.0
-                mres[j, i] = _sel(i, g0, g1, g2, g3)
-                h = _sel(i, h0, h1, h2, h3)
-                a0 -= p[BR0 + i] * h
-                a1 -= p[BR0 + 4 + i] * h
-                a2 -= p[BR0 + 8 + i] * h
             else:
                 stuck[j, i] = False
-                rates[j, i] = v / p[R0 + i]
-                mres[j, i] = rolling_moment(p[PRK0 + i], p[PRF0 + i], v, _sel(i, s0, s1, s2, s3))
-        if smask == 15 and p[IRANK] > 0.5:
-            a0 = 0.0
-            a1 = 0.0
-            a2 = 0.0
+                rates[j, i] = _v(p, i, vx, vy, om) / p[R0 + i]
+            mres[j, i] = _sel(i, q0, q1, q2, q3)
         accel[j, 0] = a0
         accel[j, 1] = a1
         accel[j, 2] = a2
