@@ -56,6 +56,40 @@ def test_every_model_runs_single_and_batched(name):
     assert {"stuck_1", "stuck_4", "adhesion_use_1"} <= set(df.columns)
 
 
+@pytest.mark.parametrize("name", ["exact", "paper"])
+def test_prepared_rows_are_fresh_copies_of_the_packing(name):
+    """prepare() packs a vehicle on a floor once (cached per distinct pair): every call
+    gets a writeable row of its own, bitwise the packing (model.pack), and writing into
+    one changes no later one; another floor or slope gets its own packing."""
+    from mecanum.dynamics import model as M
+    from mecanum.dynamics.noslip import loaded
+
+    veh = mc.paper_table_1()
+    spec = get_model(name)
+    a = spec.prepare(veh, CONCRETE, 1e-3)
+    b = spec.prepare(veh, CONCRETE, 1e-3)
+    assert a.params.row is not b.params.row and a.params.row.flags.writeable
+    np.testing.assert_array_equal(a.params.row, M.pack(a.form, a.vehicle, CONCRETE))
+    a.params.row[:] = np.nan
+    c = spec.prepare(veh, CONCRETE, 1e-3)
+    np.testing.assert_array_equal(c.params.row, b.params.row)
+    d = spec.prepare(veh, MARBLE, 1e-3, 0.1)
+    slope_veh, _ = loaded(veh, 0.1)
+    assert d.vehicle == slope_veh
+    np.testing.assert_array_equal(d.params.row, M.pack(d.form, slope_veh, MARBLE))
+
+
+def test_simulate_keeps_the_integrator_array_and_hands_out_views_of_it():
+    """simulate()'s pose and twist are the recorded states as the integrator wrote them
+    (views of the one array the derived signals read, no copies); ``states`` is a copy."""
+    tr = mc.simulate(mc.paper_table_1(), CONCRETE, [0.09, 0.12, 0.09, 0.12], 0.5)
+    full = tr.states
+    np.testing.assert_array_equal(tr.pose, full[:, :3])
+    np.testing.assert_array_equal(tr.twist, full[:, 3:6])
+    assert tr.pose.base is not None and tr.pose.base is tr.twist.base
+    assert not np.shares_memory(full, tr.pose)
+
+
 def test_no_slip_run_past_adhesion_warns_and_says_from_when():
     """1 N m per wheel on marble demands ~10x the grip: the exact model warns (a named
     warning) and its summary says from when it is invalid and that 'slip' is the model;

@@ -135,15 +135,32 @@ def build_trajectory(
     dt_s: float,
     method: str,
     meta: dict[str, Any] | None = None,
+    *,
+    owned: bool = False,
 ) -> Trajectory:
     """A :class:`Trajectory` from recorded states (n, n_state), torques (n, 4) and stuck
     flags, for integrators written elsewhere (e.g. a compiled closed loop) on a parameter
-    row from :func:`prepare` (raw or named). Derived signals are computed on first use."""
-    return Trajectory(
+    row from :func:`prepare` (raw or named). Derived signals are computed on first use.
+
+    ``owned``: ``states`` is the caller's fresh float64 C-contiguous array that nothing
+    changes afterwards (an integrator's own result): the trajectory keeps it as its full
+    state (:func:`~mecanum.trajectory.with_states`) and its pose, twist and extra states
+    are views of it, not copies (a long run's copies and their page faults cost a fifth
+    of integrating it). Otherwise they are copies, and the caller may reuse ``states``."""
+    if owned:
+        states = np.ascontiguousarray(states, dtype=float)  # no copy: an integrator's own
+        split = (states[:, :3], states[:, 3:6], states[:, 6:])
+    else:
+        split = (
+            np.ascontiguousarray(states[:, :3]),
+            np.ascontiguousarray(states[:, 3:6]),
+            np.ascontiguousarray(states[:, 6:]),
+        )
+    traj = Trajectory(
         t=np.asarray(t, dtype=float),
-        pose=np.ascontiguousarray(states[:, :3]),
-        twist=np.ascontiguousarray(states[:, 3:6]),
-        extra_states=np.ascontiguousarray(states[:, 6:]) if states.shape[1] > 6 else None,
+        pose=split[0],
+        twist=split[1],
+        extra_states=split[2] if states.shape[1] > 6 else None,
         torques=np.ascontiguousarray(torques, dtype=float),
         stuck=np.asarray(stuck, dtype=bool),
         params=get_model(model).wrap(params),
@@ -154,6 +171,7 @@ def build_trajectory(
         method=method,
         meta=dict(meta or {}),
     )
+    return with_states(traj, states) if owned else traj
 
 
 def simulate(
@@ -230,12 +248,10 @@ def simulate(
             spec, drive, s0, params[None], dt_s, n_steps, record_every, period, method, rtol, atol
         )
         states, stuck, torques = states[:, 0], stuck[:, 0], torques[:, 0]
-    traj = with_states(
-        build_trajectory(
-            t, states, torques, stuck, prep.params, prep.vehicle, surface, model, dt_s, method, meta
-        ),
-        states,  # this call's own integrator output: the validity check reads it as it is
-    )
+    traj = build_trajectory(
+        t, states, torques, stuck, prep.params, prep.vehicle, surface, model, dt_s, method, meta,
+        owned=True,  # this call's own integrator output, C-contiguous (one vehicle of N = 1)
+    )  # fmt: skip
     if check_validity:
         warn_validity(traj.validity(adhesion=False))
     return traj

@@ -44,6 +44,10 @@ class Trajectory:
     wheel demands, along and across its rolling direction [N]; adhesion_use (n, 4) that
     demand over the adhesion limit theta N (elliptic:
     (Fx / theta_lon N)^2 + (Fy / theta_lat N)^2 = use^2).
+
+    The arrays are the run's record, not to be written to: pose, twist and extra states
+    of a :func:`mecanum.simulate` run are views of one array of the recorded states (the
+    one the derived signals are computed from); :attr:`states` hands out a copy.
     """
 
     t: np.ndarray
@@ -409,9 +413,10 @@ class Trajectory:
 
 def with_states(traj: Trajectory, states: np.ndarray) -> Trajectory:
     """``traj`` with its internal full-state array set to ``states`` (n, n_state): the array
-    its pose, twist and extra states were copied from, which the caller owns and no longer
-    changes (a fresh integrator result). Saves the concatenation when the validity check or
-    a derived signal reads the states; ``traj.states`` still hands out copies."""
+    its pose, twist and extra states were taken from (as views or copies), which the caller
+    owns and no longer changes (a fresh integrator result). Saves the concatenation when
+    the validity check or a derived signal reads the states; ``traj.states`` still hands
+    out copies."""
     # what functools.cached_property itself does on this frozen dataclass
     traj.__dict__["_states"] = np.ascontiguousarray(states, dtype=float)
     return traj

@@ -47,6 +47,23 @@ def _vehicle_model(
     return form, form_tables(form, veh)
 
 
+@functools.lru_cache(maxsize=256)
+def _packed_row(
+    builder: FormBuilder, vehicle: Vehicle, slope_angle_rad: float, options: tuple, surface: Surface
+) -> tuple[ModelForm, Vehicle, np.ndarray]:
+    """Model form, the vehicle with the loads used, and the packed parameter row of one
+    vehicle on one floor, computed once per distinct pair (packing is most of a short
+    run's set-up; vehicles, surfaces and options are immutable values, the key). The row
+    is read-only: every :class:`Prepared` gets its own copy (our choice of size: the
+    repeated pairs of a study; thousands of pairs are :func:`no_slip_model`'s
+    ``prepare_batch``)."""
+    form, tables = _vehicle_model(builder, vehicle, slope_angle_rad, options)
+    veh, _ = loaded(vehicle, slope_angle_rad)
+    row = pack(form, veh, surface, tables)
+    row.flags.writeable = False
+    return form, veh, row
+
+
 @functools.lru_cache(maxsize=4096)
 def _vehicle_form(
     builder: FormBuilder, vehicle: Vehicle, slope_angle_rad: float, options: tuple
@@ -79,11 +96,10 @@ def no_slip_model(
         slope_angle_rad: float = 0.0,
         **model_options,
     ) -> Prepared:
-        slope = float(slope_angle_rad)
-        form, tables = _vehicle_model(builder, vehicle, slope, tuple(sorted(model_options.items())))
-        veh, _ = loaded(vehicle, slope)
-        row = PackedRow(KERNEL_PARAMS, pack(form, veh, surface, tables))
-        return Prepared(name, row, veh, surface, dt_s, form)
+        opts = tuple(sorted(model_options.items()))
+        form, veh, row = _packed_row(builder, vehicle, float(slope_angle_rad), opts, surface)
+        # a writeable copy: the kernels see one array type (:class:`.layout.PackedRow`)
+        return Prepared(name, PackedRow(KERNEL_PARAMS, row.copy()), veh, surface, dt_s, form)
 
     def prepare_batch(
         vehicles: list[Vehicle],
