@@ -4,7 +4,9 @@ Measured in one run, beside scipy's ``solve_ivp`` as the baseline:
 
 * one vehicle, 20 s at dt = 1 ms (20,000 RK4 steps), after warm-up: simulated seconds per
   wall second of the bare kernel (``mecanum.dynamics.integrate.run_batch``) and of the full
-  ``simulate()`` call (model set-up, integration and all derived signals); target >= 5,000;
+  ``simulate()`` call (model set-up, integration, the result and its validity check; the
+  derived signals are made when first read), the two called alternately; target >= 5,000
+  end to end (issue 15);
 * a batch of 10,000 vehicles (roller angles 30..60 deg, unequal torques): vehicle-steps per
   second of the kernel and of ``simulate_batch`` (lazy per-vehicle results); target >= 2e7 on a
   2-core machine;
@@ -55,6 +57,7 @@ TORQUES = np.array([0.09, 0.12, 0.09, 0.12])  # N m, our choice (see module docs
 BATCH_N = 10_000
 BATCH_DURATION_S = 2.0  # our choice: 2e7 vehicle-steps per repeat, ~1 s
 REPEATS = 5
+SINGLE_REPEATS = 21  # our choice: a single run is ~5 ms, and the machine may be shared
 TARGET_SIM_S_PER_S = 5_000.0  # issue 2 target
 TARGET_VEHICLE_STEPS_PER_S = 2e7  # issue 2 target (2 cores), end to end (issue 15)
 TARGET_BLOCKED_KERNEL = 4e7  # issue 15: the blocked kernel alone
@@ -110,12 +113,23 @@ def bench_single(veh, surf) -> dict:
 
     kernel()
     full()  # warm-up (compiled code loaded)
-    k_best, k_med = _best_and_median(kernel)
-    f_best, f_med = _best_and_median(full)
+    # interleaved, so that the kernel and the whole call see the same machine load
+    k_times, f_times = [], []
+    for _ in range(SINGLE_REPEATS):
+        for fn, times in ((kernel, k_times), (full, f_times)):
+            t0 = time.perf_counter()
+            fn()
+            times.append(time.perf_counter() - t0)
+    k_best, k_med = min(k_times), statistics.median(k_times)
+    f_best, f_med = min(f_times), statistics.median(f_times)
     return {
         "steps": n_steps,
+        "repeats": SINGLE_REPEATS,
         "kernel_wall_s": {"best": k_best, "median": k_med},
         "simulate_wall_s": {"best": f_best, "median": f_med},
+        # the whole call's cost beyond the kernel: set-up, the result object, the validity
+        # check
+        "simulate_beyond_kernel_s": f_med - k_med,
         "kernel_sim_s_per_wall_s": DURATION_S / k_med,
         "simulate_sim_s_per_wall_s": DURATION_S / f_med,
         "kernel_steps_per_s": n_steps / k_med,
@@ -286,7 +300,9 @@ def _print_table(res: dict) -> None:
         (
             "single 20 s @ 1 ms: simulate()",
             f"{s['simulate_sim_s_per_wall_s']:,.0f} sim-s/s",
-            f"{s['simulate_sim_s_per_wall_s'] / s['kernel_sim_s_per_wall_s']:.2f}x",
+            f"{s['simulate_sim_s_per_wall_s'] / s['kernel_sim_s_per_wall_s']:.2f}x (beyond the "
+            f"kernel {s['simulate_beyond_kernel_s'] * 1e3:.2f} ms per call, medians of "
+            f"{s['repeats']} alternating calls)",
         ),
     ]
     for name, v in res["scipy_solve_ivp_20s"].items():
