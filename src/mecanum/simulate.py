@@ -145,8 +145,9 @@ def build_trajectory(
     ``owned``: ``states`` is the caller's fresh float64 C-contiguous array that nothing
     changes afterwards (an integrator's own result): the trajectory keeps it as its full
     state (:func:`~mecanum.trajectory.with_states`) and its pose, twist and extra states
-    are views of it, not copies (a long run's copies and their page faults cost a fifth
-    of integrating it). Otherwise they are copies, and the caller may reuse ``states``."""
+    are views of it, not copies (for a long run the copies and their page faults cost a
+    quarter of integrating it). Otherwise they are copies, and the caller may reuse
+    ``states``."""
     if owned:
         states = np.ascontiguousarray(states, dtype=float)  # no copy: an integrator's own
         split = (states[:, :3], states[:, 3:6], states[:, 6:])
