@@ -298,3 +298,20 @@ def test_python_api_errors():
         mc.paper_table_1(roller_angle_deg=[40.0, 45.0])
     with pytest.raises(UserInputError, match="duration_s"):
         mc.simulate(mc.paper_table_1(), mc.surface_preset("concrete"), [0.1] * 4, duration_s=True)
+
+
+def test_a_surface_given_numpy_numbers_holds_floats_and_simulates():
+    """Coefficients from numpy (a scalar, a 0-d array) are stored as floats: the surface
+    stays hashable (the set-up caches per vehicle-floor pair) and simulates as the same
+    floor given floats; an array of several values is refused with one line."""
+    s = mc.Surface("np", np.array(0.0263), np.float64(0.042), np.float32(0.5), 0.4)
+    assert all(
+        type(v) is float
+        for v in (s.rolling_K_s_per_m, s.rolling_F0, s.adhesion_longitudinal, s.adhesion_lateral)
+    )
+    same = mc.Surface("np", 0.0263, 0.042, float(np.float32(0.5)), 0.4)
+    a = mc.simulate(mc.paper_table_1(), s, [0.1] * 4, 0.2)
+    b = mc.simulate(mc.paper_table_1(), same, [0.1] * 4, 0.2)
+    np.testing.assert_array_equal(a.states, b.states)
+    with pytest.raises(UserInputError, match="rolling_F0"):
+        mc.Surface("bad", 0.02, np.array([0.04, 0.05]), 0.5, 0.4)

@@ -47,10 +47,15 @@ class Surface:
     provenance: dict[str, str] = field(default_factory=dict, compare=False, hash=False)
 
     def __post_init__(self) -> None:
-        require_nonnegative("rolling_K_s_per_m", self.rolling_K_s_per_m)
-        require_nonnegative("rolling_F0", self.rolling_F0)
-        require_positive("adhesion_longitudinal", self.adhesion_longitudinal)
-        require_positive("adhesion_lateral", self.adhesion_lateral)
+        # stored as the floats the checks return: a numpy scalar or 0-d array would make
+        # the surface unhashable (the set-up caches per vehicle-floor pair) or an array
+        for name, check in (
+            ("rolling_K_s_per_m", require_nonnegative),
+            ("rolling_F0", require_nonnegative),
+            ("adhesion_longitudinal", require_positive),
+            ("adhesion_lateral", require_positive),
+        ):
+            object.__setattr__(self, name, check(name, getattr(self, name)))
 
     def rolling_coefficient(self, speed_m_s: float) -> float:
         """f(v) = K |v| + F0 [-] (paper eq. 34/37)."""

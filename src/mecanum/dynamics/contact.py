@@ -293,10 +293,11 @@ def _extent_pass(states, torques, held, row, jw, j1, r_cos, cos_d, s_sin_d, lim_
     # the seed: only the maximum is kept from it (the first excess needs the samples in order)
     top, nan, _, _ = _extent_block(
         p, law, states, torques, held, best * SCREEN_BLOCK, min(n, (best + 1) * SCREEN_BLOCK),
-        k, (-math.inf, False, 0, -math.inf),
+        k, (-math.inf, np.bool_(False), np.int64(0), -math.inf),
     )  # fmt: skip
     threshold = top * top * (1.0 - SCREEN_RELATIVE) if top >= 0.0 else -math.inf
-    found = (top, nan, -1, min(threshold, 1.0))
+    # typed, not literal, members: one specialisation of _extent_block for every call
+    found = (top, nan, np.int64(-1), min(threshold, 1.0))
     for b in range(n_blocks):
         if block_bound[b] >= found[3]:
             found = _extent_block(

@@ -146,12 +146,13 @@ def _torques4_side(t, sched, k, left):
     ``left`` picks the value before the step (for the end of an integration step),
     otherwise the value after it. Constant torques (one knot) inline; a schedule with
     knots by :func:`_torques_knots`."""
-    kk = k if sched[3] > 1 else 0
+    kk = np.int64(k if sched[3] > 1 else 0)  # int64, also for a literal k
     if sched[2] == 1:
         m = sched[1]
         b = 4 * kk
         return m[b], m[b + 1], m[b + 2], m[b + 3]
-    return _torques_knots(t, sched, kk, left)
+    # left as a plain bool: the callers' literal True / False would compile it twice
+    return _torques_knots(t, sched, kk, np.bool_(left))
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
@@ -897,7 +898,9 @@ def outputs_modes(states, torques, p, rates, mres, accel, stuck):
     """Wheel rates [rad/s], resistance moments [N m] (the holding moment for a stuck wheel),
     body accelerations and per-wheel stuck flags along a recorded trajectory of one vehicle
     (states (n, 6), torques (n, 4)); arrays written in place."""
-    outputs_block(states, torques, p, 0, states.shape[0], rates, mres, accel, stuck)
+    # the first sample as an int64 variable: a literal 0 would compile outputs_block again
+    lo = np.int64(0)
+    outputs_block(states, torques, p, lo, states.shape[0], rates, mres, accel, stuck)
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)

@@ -520,7 +520,10 @@ def _run_block(lo, hi, state0, t0, dt, n_steps, record_every, knot_t, knot_m, pa
     s_one = np.empty(6)
     nxt = np.empty(6)
     varying = knot_t.shape[0] > 1
-    _torques_block(t0, knot_t, knot_m, lo, perm, n, False, MA)
+    # the side as bool variables, not literals: one specialisation of _torques_block
+    right = np.bool_(False)
+    left = np.bool_(True)
+    _torques_block(t0, knot_t, knot_m, lo, perm, n, right, MA)
     MB[:] = MA
     MC[:] = MA
     for i in range(n):
@@ -533,9 +536,9 @@ def _run_block(lo, hi, state0, t0, dt, n_steps, record_every, knot_t, knot_m, pa
     for step in range(n_steps):
         t = t0 + step * dt
         if varying:
-            _torques_block(t, knot_t, knot_m, lo, perm, n, False, MA)
-            _torques_block(t + 0.5 * dt, knot_t, knot_m, lo, perm, n, False, MB)
-            _torques_block(t + dt, knot_t, knot_m, lo, perm, n, True, MC)
+            _torques_block(t, knot_t, knot_m, lo, perm, n, right, MA)
+            _torques_block(t + 0.5 * dt, knot_t, knot_m, lo, perm, n, right, MB)
+            _torques_block(t + dt, knot_t, knot_m, lo, perm, n, left, MC)
         if n_roll > 0:
             _vector_step(0, n_roll, dt, Q, W, O)
         if n_roll < n:  # vehicles with a wheel at rest: the held modes' loop

@@ -111,7 +111,8 @@ def slip_outputs(
     ``kinetic_energy`` (n,) [J]. Energy rate: dKE/dt = motor - resistance - slip - roller.
     """
     s = np.ascontiguousarray(states, dtype=np.float64)
-    m = np.ascontiguousarray(np.broadcast_to(torques, (s.shape[0], 4)), dtype=np.float64)
+    # writeable (a broadcast view is read-only, and would compile the kernel a second time)
+    m = np.require(np.broadcast_to(torques, (s.shape[0], 4)), np.float64, ["C", "W"])
     p = np.ascontiguousarray(params_row, dtype=np.float64)
     n = s.shape[0]
     wheel = np.empty((n, 4, WHEEL_TERMS))
@@ -280,7 +281,7 @@ def simulate_slip(
     t = np.arange(n_steps // record_every + 1) * dt_s * record_every
     torques = schedule.at(t)[0]
     wt = np.empty((4, WHEEL_TERMS))
-    wheel_terms(s0, np.ascontiguousarray(torques[0]), params, wt)
+    wheel_terms(s0, np.array(torques[0]), params, wt)  # writeable: one specialisation
     stuck0 = wt[:, 8] > 0.5
     if method == "rk4":
         states, stuck = run_slip_batch(

@@ -59,8 +59,9 @@ def _reference(s0, t_eval, schedule, params, rtol, atol):
 
 def _initially_stuck(s0, torques0, params) -> bool:
     wt = np.empty((4, WHEEL_TERMS))
+    # writeable copies (4 to 10 values): a read-only input would compile wheel_terms again
     wheel_terms(
-        np.ascontiguousarray(s0, dtype=float), np.ascontiguousarray(torques0, dtype=float),
+        np.array(s0, dtype=float), np.array(torques0, dtype=float),
         np.ascontiguousarray(params, dtype=float), wt,
     )  # fmt: skip
     # held at rest: every wheel stuck and the body at rest
