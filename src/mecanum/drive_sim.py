@@ -10,8 +10,9 @@ gear) and, with a battery, its state of charge.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any, Literal
 
 import numpy as np
@@ -136,19 +137,39 @@ class DriveRecord:
     (n,) cumulative electrical energy of the four wheels [J]; ``energies_J`` (4, 4) per
     wheel for the whole run: electrical, mechanical (at the wheel), copper loss, gear loss;
     ``scale`` (n,) the twist scale (1: as commanded).
+
+    ``rates``, ``current_A``, ``electrical_energy`` and ``energies_J`` follow from the
+    samples: ``signals`` (the drive loop's) derives them on first access, once.
     """
 
     mode: str
     t: np.ndarray
     command: np.ndarray
-    rates: np.ndarray
     saturated: np.ndarray
-    current_A: np.ndarray
-    electrical_energy: np.ndarray
-    energies_J: np.ndarray
     scale: np.ndarray
+    signals: Callable[[], dict[str, np.ndarray]] = field(repr=False, compare=False)
     motor: Motor | None = None
     notes: list[str] = field(default_factory=list)
+
+    @cached_property
+    def _derived(self) -> dict[str, np.ndarray]:
+        return self.signals()
+
+    @property
+    def rates(self) -> np.ndarray:
+        return self._derived["rates"]
+
+    @property
+    def current_A(self) -> np.ndarray:
+        return self._derived["current"]
+
+    @property
+    def electrical_energy(self) -> np.ndarray:
+        return self._derived["electrical_energy"]
+
+    @property
+    def energies_J(self) -> np.ndarray:
+        return self._derived["energies"]
 
     @property
     def power_W(self) -> np.ndarray:
@@ -332,7 +353,7 @@ def simulate_drive(
         raise UserInputError(
             "model", model, "a model of the no-slip family or 'slip' for a drive train"
         )
-    out = DL.run_drive_loop(
+    out, signals = DL.run_drive_loop(
         slip,
         s0,
         dt_s,
@@ -361,12 +382,9 @@ def simulate_drive(
         mode=c.mode,
         t=t,
         command=out["command"],
-        rates=out["rates"],
         saturated=out["saturated"],
-        current_A=out["current"],
-        electrical_energy=out["electrical_energy"],
-        energies_J=out["energies"],
         scale=scales,
+        signals=signals,
         motor=c.motor,
         notes=notes,
     )

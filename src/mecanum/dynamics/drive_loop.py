@@ -33,6 +33,7 @@ energy R i^2 dt + k_e G i d_phi; for k_e = k_t the last is the sum of the other 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numba as nb
 import numpy as np
@@ -287,6 +288,23 @@ def _step_torques(fresh, n, t, dt, w, c, csched, scale, knot_m):
     return scale
 
 
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+def _record_pointers(acc, states, stuck, torques, saturated, command, scales, current, e_elec):
+    """Pointers (:mod:`.pointers`) of the energy accumulator and the records, in this order
+    (the loops' arguments: the caller keeps them alive)."""
+    return (
+        data_pointer(acc),
+        data_pointer(states),
+        data_pointer(stuck),
+        data_pointer(torques),
+        data_pointer(saturated),
+        data_pointer(command),
+        data_pointer(scales),
+        data_pointer(current),
+        data_pointer(e_elec),
+    )
+
+
 @nb.njit(cache=True, error_model="numpy", nogil=True)
 def drive_loop_noslip(
     s0, dt, n_steps, record_every, p, c, cmd_t, cmd_v, states, stuck, torques, saturated,
@@ -317,15 +335,9 @@ def drive_loop_noslip(
     nq = data_pointer(nxt)
     kq = data_pointer(knot_m)
     w = data_pointer(work)
-    aq = data_pointer(acc)
-    st = data_pointer(states)
-    stk = data_pointer(stuck)
-    tq = data_pointer(torques)
-    sat = data_pointer(saturated)
-    cmd = data_pointer(command)
-    scl = data_pointer(scales)
-    cur = data_pointer(current)
-    eel = data_pointer(e_elec)
+    aq, st, stk, tq, sat, cmd, scl, cur, eel = _record_pointers(
+        acc, states, stuck, torques, saturated, command, scales, current, e_elec
+    )
     n_sub = int(cq[C_NSUB])
     scale = 1.0
     for j in range(6):
@@ -395,15 +407,9 @@ def drive_loop_slip(
     nq = data_pointer(nxt)
     kq = data_pointer(knot_m)
     w = data_pointer(work)
-    aq = data_pointer(acc)
-    st = data_pointer(states)
-    stk = data_pointer(stuck)
-    tq = data_pointer(torques)
-    sat = data_pointer(saturated)
-    cmd = data_pointer(command)
-    scl = data_pointer(scales)
-    cur = data_pointer(current)
-    eel = data_pointer(e_elec)
+    aq, st, stk, tq, sat, cmd, scl, cur, eel = _record_pointers(
+        acc, states, stuck, torques, saturated, command, scales, current, e_elec
+    )
     n_sub = int(cq[C_NSUB])
     scale = 1.0
     for j in range(10):
@@ -546,13 +552,16 @@ def run_drive_loop(
     control: np.ndarray,
     cmd_t: np.ndarray,
     cmd_v: np.ndarray,
-) -> dict[str, np.ndarray]:
-    """Allocate the records, run the compiled loop of one vehicle and derive the signals
-    that follow from its samples. ``cmd_v`` (K, 4): torques [N m], wheel speeds [rad/s] or
-    twists (vx, vy, omega, 0) at the knot times ``cmd_t`` (K,) [s], piecewise linear, held
-    outside. Returns the arrays by name: states, stuck, torques, saturated, command,
-    scale, rates, current, electrical_energy (per sample, see :func:`drive_loop_noslip`,
-    :func:`derive`) and energies (4, 4; E_* columns)."""
+) -> tuple[dict[str, np.ndarray], Callable[[], dict[str, np.ndarray]]]:
+    """Allocate the records and run the compiled loop of one vehicle; returns the records
+    and a function that derives, when called, the signals that follow from the samples
+    (:func:`derive`: rates, current, electrical_energy, energies; a run whose caller never
+    reads them does not pay for them, as a trajectory's derived signals). ``cmd_v`` (K, 4):
+    torques [N m], wheel speeds [rad/s] or twists (vx, vy, omega, 0) at the knot times
+    ``cmd_t`` (K,) [s], piecewise linear, held outside. The records by name: states,
+    stuck, torques, saturated, command, scale, and (filled by the function) rates, current,
+    electrical_energy (per sample, see :func:`drive_loop_noslip`, :func:`derive`) and
+    energies (4, 4; E_* columns)."""
     n_rec = n_steps // record_every + 1
     dim = s0.shape[0]
     out = {
@@ -592,16 +601,20 @@ def run_drive_loop(
         out["energies"],
         np.zeros(WORK_SIZE),
     )
-    derive(
-        out["states"],
-        out["torques"],
-        record_every,
-        dt,
-        params,
-        control,
-        out["rates"],
-        out["current"],
-        out["electrical_energy"],
-        out["energies"],
-    )
-    return out
+
+    def finish() -> dict[str, np.ndarray]:
+        derive(
+            out["states"],
+            out["torques"],
+            record_every,
+            dt,
+            params,
+            control,
+            out["rates"],
+            out["current"],
+            out["electrical_energy"],
+            out["energies"],
+        )
+        return {k: out[k] for k in ("rates", "current", "electrical_energy", "energies")}
+
+    return out, finish
