@@ -7,8 +7,6 @@ the user boundary, in names that say so.
 
 from __future__ import annotations
 
-from importlib.metadata import PackageNotFoundError, version
-
 from .drive import TorqueSchedule
 from .simulate import simulate, simulate_batch
 from .surface import SURFACE_PRESETS, Surface, load_surface_library, surface_preset
@@ -65,7 +63,22 @@ _LAZY = {
 }
 
 
+def _package_version() -> str:
+    """The installed distribution's version (or a source tree's placeholder). Looked up on
+    first use: importing importlib.metadata and scanning the installed distributions took
+    ~0.12 s of every command's start."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("mecanum")
+    except PackageNotFoundError:  # running from a source tree
+        return "0.0.0+src"
+
+
 def __getattr__(name: str):
+    if name == "__version__":
+        globals()[name] = value = _package_version()
+        return value
     module = _LAZY.get(name)
     if module is None:
         raise AttributeError(f"module 'mecanum' has no attribute {name!r}")
@@ -77,13 +90,8 @@ def __getattr__(name: str):
 
 
 def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_LAZY))
+    return sorted(set(globals()) | set(_LAZY) | {"__version__"})
 
-
-try:
-    __version__ = version("mecanum")
-except PackageNotFoundError:  # running from a source tree
-    __version__ = "0.0.0+src"
 
 __all__ = [
     "SURFACE_PRESETS",
