@@ -376,7 +376,7 @@ def simulate_drive(
     meta = {"slope_angle_rad": slope_angle_rad, **model_options}
     traj = build_trajectory(
         t, out["states"], out["torques"], out["stuck"], prep.params, veh, surface, model, dt_s,
-        "rk4", meta,
+        "rk4", meta, owned=True,  # the loop's own record: pose and twist are views of it
     )  # fmt: skip
     traj.meta["drive"] = DriveRecord(
         mode=c.mode,

@@ -235,6 +235,7 @@ class CompiledRun:
             self.dt_s,
             "rk4",
             {"slope_angle_rad": 0.0, **self.model_options},
+            owned=True,  # the fresh copy above: pose and twist are views of it, no second copy
         )
 
 
