@@ -238,14 +238,6 @@ def _drive(p, m0, m1, m2, m3):
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
-def _res_one(p, i, vx, vy, om, smask, sg):
-    """Resistance moment of wheel i outside the stuck set (0 inside it)."""
-    if (smask >> i) & 1:
-        return 0.0
-    return rolling_moment(p[PRK0 + i], p[PRF0 + i], _v(p, i, vx, vy, om), sg)
-
-
-@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
 def _afree(p, vx, vy, om, bm0, bm1, bm2, smask, s0, s1, s2, s3):
     """Body acceleration with the resistance of every wheel outside the stuck set
     ``smask`` (Coulomb signs s0..s3) and no moment on the stuck ones.
