@@ -190,10 +190,42 @@ def _run(args: list[str]) -> int:
     return code
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+def exit_now(code: int) -> None:
+    """End the process with ``code`` once the command has finished, skipping the
+    interpreter's teardown when nothing can still be running.
+
+    Tearing down a process that has loaded numba's compiler frees its typing and lowering
+    registries object by object: 0.2-0.4 s of CPU after every command, longer than the
+    25 s simulation of ``examples/longitudinal.toml`` itself (measured on 2 cores). By
+    then the command has written its outputs (staged, fsynced and moved into place), so
+    here the exit handlers run (``atexit``: logging, ``weakref.finalize``, temporary
+    directories), both streams are flushed, and the process ends with ``os._exit``. When
+    another thread or a child process is still alive, the ordinary exit waits for them
+    as Python does. Used by the command-line entry points only; :func:`main` returns.
+    """
+    import atexit
+    import threading
+
+    alive = threading.active_count() > 1
+    if "multiprocessing" in sys.modules:
+        import multiprocessing
+
+        alive = alive or bool(multiprocessing.active_children())
+    if alive:
+        sys.exit(code)
+    atexit._run_exitfuncs()  # what Python's own exit would run first
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe or stream: nothing left to deliver
+            pass
+    os._exit(code)
 
 
 def run() -> None:
     """Console-script entry point (``mecanum``)."""
-    sys.exit(main())
+    exit_now(main())
+
+
+if __name__ == "__main__":
+    run()
