@@ -116,3 +116,34 @@ def test_main_commands_without_dask(tmp_path):
     for opt, line in zip(("--workers", "--scheduler"), lines):
         assert "mecanum[dask]" in line and opt in line
     assert not (tmp_path / "r").exists()
+
+
+def test_each_command_module_builds_the_command_it_is_named_after():
+    # a run imports only the module its first argument names (mecanum.cli.invoked_modules);
+    # this holds only if module identify_log registers command identify-log, and so on
+    import typer.main
+
+    from mecanum.cli import COMMANDS, invoked_modules, make_app
+
+    for module in COMMANDS:
+        name = module.replace("_", "-")
+        assert invoked_modules([name, "--help"]) == (module,)
+        group = typer.main.get_command(make_app((module,)))
+        assert sorted(group.commands) == [name], module
+    assert invoked_modules([]) == COMMANDS
+    assert invoked_modules(["--version"]) == COMMANDS
+    assert invoked_modules(["no-such-command"]) == COMMANDS
+
+
+def test_a_command_alone_has_the_same_help_as_in_the_whole_app():
+    from mecanum.cli import build_command
+
+    whole = build_command()
+    for args in (["simulate"], ["study", "roller-angle"], ["export", "ros2"]):
+        alone = build_command(args)
+        a, b = alone, whole
+        for word in args:
+            a, b = a.commands[word], b.commands[word]
+        ctx_a = a.make_context(" ".join(["mecanum", *args]), ["--help"], resilient_parsing=True)
+        ctx_b = b.make_context(" ".join(["mecanum", *args]), ["--help"], resilient_parsing=True)
+        assert a.get_help(ctx_a) == b.get_help(ctx_b)

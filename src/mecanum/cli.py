@@ -32,16 +32,10 @@ COMMANDS = (
     "sweep",
 )
 
-app = typer.Typer(
-    name="mecanum",
-    help=(
-        "Dynamics, identification and control of four-wheel Mecanum vehicles (AGVs), after "
-        "Tong et al. (2024), with the paper's printed equations available beside the exact "
-        "model. SI units in files; angles in degrees only where a name ends in _deg."
-    ),
-    no_args_is_help=True,
-    add_completion=False,
-    pretty_exceptions_enable=False,
+HELP = (
+    "Dynamics, identification and control of four-wheel Mecanum vehicles (AGVs), after "
+    "Tong et al. (2024), with the paper's printed equations available beside the exact "
+    "model. SI units in files; angles in degrees only where a name ends in _deg."
 )
 
 
@@ -53,7 +47,6 @@ def _version(value: bool) -> None:
         raise typer.Exit()
 
 
-@app.callback()
 def _root(
     version: Annotated[
         bool, typer.Option("--version", callback=_version, is_eager=True, help="Show the version.")
@@ -62,14 +55,47 @@ def _root(
     """Dynamics, identification and control of Mecanum-wheel vehicles."""
 
 
-for _name in COMMANDS:
-    try:
-        _mod = importlib.import_module(f".commands.{_name}", __package__)
-    except ModuleNotFoundError as _e:  # a command still being written; the others work
-        if _e.name != f"{__package__}.commands.{_name}":
-            raise
-        continue
-    _mod.register(app)
+def make_app(modules: tuple[str, ...] = COMMANDS) -> typer.Typer:
+    """The typer app with the commands of ``modules`` (names in :data:`COMMANDS`)."""
+    app = typer.Typer(
+        name="mecanum",
+        help=HELP,
+        no_args_is_help=True,
+        add_completion=False,
+        pretty_exceptions_enable=False,
+    )
+    app.callback()(_root)
+    for name in modules:
+        try:
+            mod = importlib.import_module(f".commands.{name}", __package__)
+        except ModuleNotFoundError as e:  # a command still being written; the others work
+            if e.name != f"{__package__}.commands.{name}":
+                raise
+            continue
+        mod.register(app)
+    return app
+
+
+def invoked_modules(args: list[str]) -> tuple[str, ...]:
+    """The command modules a run with ``args`` needs: the one named by the first argument
+    (module ``identify_log`` is command ``identify-log``), or all of them for the help,
+    ``--version`` or a name that is no command (whose error lists the commands).
+
+    Importing every command module and building each command's options took ~80 ms of
+    every run (loaded 2-core machine); a run uses one.
+    """
+    if args and not args[0].startswith("-"):
+        name = args[0].replace("-", "_")
+        if name in COMMANDS:
+            return (name,)
+    return COMMANDS
+
+
+def __getattr__(name: str) -> Any:
+    if name == "app":  # the whole app, built on first use (docs and tests read it)
+        globals()["app"] = value = make_app()
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def _click_exception_types() -> tuple[tuple[type, ...], tuple[type, ...]]:
@@ -92,12 +118,14 @@ def _walk(cmd: Any) -> Iterator[Any]:
         yield from _walk(sub)
 
 
-def build_command() -> Any:
-    """The click command of :data:`app`, with flags shown without a value placeholder (some
-    typer versions print ``<bool>`` beside ``--quiet`` or ``--help``)."""
+def build_command(args: list[str] | None = None) -> Any:
+    """The click command of the app for ``args`` (:func:`invoked_modules`; all commands
+    when None), with flags shown without a value placeholder (some typer versions print
+    ``<bool>`` beside ``--quiet`` or ``--help``)."""
     import typer.main
 
-    cmd = typer.main.get_command(app)
+    modules = COMMANDS if args is None else invoked_modules(args)
+    cmd = typer.main.get_command(make_app(modules))
     for c in _walk(cmd):
         params = list(getattr(c, "params", []))
         with contextlib.suppress(Exception):  # the help option's API differs between versions
@@ -143,7 +171,7 @@ def _run(args: list[str]) -> int:
 
     try:
         # standalone_mode=False: click returns (not raises) the code of typer.Exit(n)
-        rv = build_command().main(args=args, prog_name="mecanum", standalone_mode=False)
+        rv = build_command(args).main(args=args, prog_name="mecanum", standalone_mode=False)
     except UserInputError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
