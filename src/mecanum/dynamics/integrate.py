@@ -15,7 +15,6 @@ import numpy as np
 
 from ..drive import TorqueSchedule
 from . import kernel as K
-from .kernel_blocked import rk4_batch_blocked
 from .layout import KERNEL_PARAMS
 
 #: From this batch size on, :func:`run_batch` uses the blocked kernel (two blocks of 64 per
@@ -123,6 +122,10 @@ def run_batch(
     """
     n = len(state0)
     if n >= BLOCKED_MIN_BATCH:
+        # imported here: creating its compiled functions took ~25 ms of every process that
+        # imports mecanum (the command line's start), most of which run single vehicles
+        from .kernel_blocked import rk4_batch_blocked
+
         fn, family = rk4_batch_blocked, "blocked"
     elif n >= THREADED_MIN_BATCH:
         fn, family = K.rk4_batch_parallel, "threaded"

@@ -9,16 +9,23 @@ per vehicle, the recorded outputs under the names every Trajectory uses.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from ..errors import UserInputError
 from ..surface import Surface
 from ..vehicle import Vehicle
-from . import slip
 from .layout import Layout, PackedRow
 from .registry import Model, Prepared
-from .slip_kernel import WHEEL_TERMS, wheel_terms
 from .slip_params import FIELDS, SLIP_STATE_NAMES
+
+if TYPE_CHECKING:
+    from . import slip
+
+# The model's modules (.slip and its compiled .slip_kernel) are imported by the functions
+# below when the model is first used: creating the compiled functions took ~30 ms of every
+# process that imports mecanum, most of which never run this model.
 
 #: The row of :func:`.slip.pack_slip`, declared as a :class:`Layout` (same order, so the
 #: offsets equal :data:`.slip_params.OFFSETS`).
@@ -36,6 +43,8 @@ def _prepare(
     losses: slip.RollerLosses | None = None,
     law: slip.SlipLaw | None = None,
 ) -> Prepared:
+    from . import slip
+
     if slope_angle_rad:
         raise UserInputError(
             "slope_angle_rad", slope_angle_rad, "0 with model = 'slip' (no slope term yet)"
@@ -45,6 +54,8 @@ def _prepare(
 
 
 def _run_batch(state0, t0, dt, n_steps, record_every, knot_t, knot_m, params):
+    from . import slip
+
     states, stuck = slip.run_slip_batch(
         state0, t0, dt, n_steps, record_every, knot_t, knot_m, params
     )
@@ -52,12 +63,16 @@ def _run_batch(state0, t0, dt, n_steps, record_every, knot_t, knot_m, params):
 
 
 def _reference(s0, t_eval, schedule, params, rtol, atol):
+    from . import slip
+
     states = slip.reference_slip(s0, t_eval, schedule, params, rtol, atol)
     torques = schedule.at(t_eval)[0]
     return states, np.all(slip.slip_outputs(states, torques, params)["stuck"], axis=1)
 
 
 def _initially_stuck(s0, torques0, params) -> bool:
+    from .slip_kernel import WHEEL_TERMS, wheel_terms
+
     wt = np.empty((4, WHEEL_TERMS))
     # writeable copies (4 to 10 values): a read-only input would compile wheel_terms again
     wheel_terms(
@@ -69,6 +84,8 @@ def _initially_stuck(s0, torques0, params) -> bool:
 
 
 def _derived(states, torques, stuck, params, vehicle, surface) -> dict[str, np.ndarray]:
+    from . import slip
+
     out = slip.slip_outputs(states, torques, params.row)
     out["wheel_rates"] = np.ascontiguousarray(states[:, 6:10])
     out["stuck_wheels"] = out.pop("stuck")
@@ -77,6 +94,8 @@ def _derived(states, torques, stuck, params, vehicle, surface) -> dict[str, np.n
 
 def _initial_state(vehicle: Vehicle, state6: np.ndarray) -> np.ndarray:
     """Pose and twist -> the model's state: the wheels roll without slip."""
+    from . import slip
+
     return slip.initial_slip_state(vehicle, state6)
 
 
