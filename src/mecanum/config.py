@@ -484,13 +484,13 @@ class Scenario(_Table):
         """The [drive] and [motor] tables as a :class:`mecanum.drive_sim.DriveCommand`
         (the compiled drive-train loop), or None for plain torques without a motor (the
         plain kernel integrates those exactly as scheduled)."""
+        d = self.drive
+        if d.mode == "torque" and self.motor is None:
+            return None  # before the imports: the drive loop's kernels are not needed
         from .drive_modes import SpeedLoopGains
         from .drive_sim import DriveCommand
 
-        d = self.drive
         motor = self.build_motor()
-        if d.mode == "torque" and motor is None:
-            return None
         times, values = d.knots()
         gains = None
         if d.kp_Nm_s_per_rad is not None and d.ki_Nm_per_rad is not None:
