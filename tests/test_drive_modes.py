@@ -259,6 +259,28 @@ def test_unstable_gains_are_refused_by_the_compiled_loop() -> None:
         simulate_drive(MIXED, CONCRETE, cmd, 1.0, 1e-3)
 
 
+def test_a_repeated_drive_train_set_up_is_the_same_run_and_refused_every_time() -> None:
+    """The control row is cached per configuration: a second run is bitwise the first, the
+    cached row cannot be changed, and a refusal is raised again (not cached)."""
+    from mecanum.drive_sim import _control_row
+
+    motor = Motor.from_stall(stall_torque_Nm=0.1, no_load_speed_rad_s=100.0, voltage_V=12.0,
+                             current_limit_A=2.0, gear_ratio=10.0)  # fmt: skip
+    cmd = DriveCommand.constant("twist", [0.4, 0.2, 0.3], motor=motor)
+    a, b = (simulate_drive(MIXED, CONCRETE, cmd, 0.2, 1e-3) for _ in range(2))
+    np.testing.assert_array_equal(a.states, b.states)
+    np.testing.assert_array_equal(a.torques, b.torques)
+    key = ("twist", 1, 1e-3, MIXED, CONCRETE, motor, None, None, True)
+    with pytest.raises(ValueError):
+        _control_row(*key)[0] = 1.0
+    weak = Motor.from_stall(stall_torque_Nm=0.35, no_load_speed_rad_s=400.0, voltage_V=12.0,
+                            current_limit_A=0.05, gear_ratio=10.0)  # fmt: skip
+    for _ in range(2):
+        with pytest.raises(UserInputError, match="breakaway current"):
+            simulate_drive(MIXED, CONCRETE, DriveCommand.constant("torque", [0.1] * 4,
+                                                                  motor=weak), 0.1)  # fmt: skip
+
+
 # ---- scenario files: [drive] mode and [motor] ----------------------------------------------
 EXAMPLES = __import__("pathlib").Path(__file__).resolve().parents[1] / "examples"
 

@@ -10,6 +10,7 @@ gear) and, with a battery, its state of charge.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -83,14 +84,18 @@ class DriveCommand:
     def __post_init__(self) -> None:
         if self.mode not in DRIVE_MODES:
             raise UserInputError("drive.mode", self.mode, f"one of {', '.join(DRIVE_MODES)}")
-        t = np.atleast_1d(np.asarray(self.times_s, dtype=float))
+        # array methods, not np.all / np.diff: their dispatch was most of a short run's
+        # command (~20 us of ~25)
+        t = np.asarray(self.times_s, dtype=float)
+        if t.ndim == 0:
+            t = t.reshape(1)
         v = np.asarray(self.values, dtype=float)
         if v.ndim == 1:
             v = v[None, :]
         w = _WIDTH[self.mode]
-        if v.shape != (t.size, w) or not np.all(np.isfinite(v)):
+        if v.shape != (t.size, w) or not np.isfinite(v).all():
             raise UserInputError(f"drive ({self.mode})", v.tolist(), f"{_WHAT[self.mode]}")
-        if t.ndim != 1 or not np.all(np.isfinite(t)) or np.any(np.diff(t) < 0):
+        if t.ndim != 1 or not np.isfinite(t).all() or (t.size > 1 and bool((t[1:] < t[:-1]).any())):
             raise UserInputError("drive.schedule.t_s", t.tolist(), "finite, non-decreasing times")
         object.__setattr__(self, "times_s", t)
         object.__setattr__(self, "values", v)
@@ -287,6 +292,49 @@ class DriveRecord:
         return cols
 
 
+@functools.lru_cache(maxsize=256)
+def _control_row(
+    mode: str,
+    n_sub: int,
+    period_s: float,
+    vehicle: Vehicle,
+    surface: Surface,
+    motor: Motor | None,
+    gains: SpeedLoopGains | None,
+    max_wheel_speed_rad_s: float | None,
+    feedforward: bool,
+) -> np.ndarray:
+    """The compiled loop's control row (:func:`.dynamics.drive_loop.control_row`, read-only)
+    of one drive train on one vehicle (its loads as used) and floor, after the checks that
+    refuse it: built once per distinct configuration. The checks, the gains, the inverse
+    kinematics and the wheel speed limit are numpy work on 4-vectors, ~0.1 ms, most of a
+    short run's set-up (as the model's packed row, :func:`.dynamics.noslip._packed_row`);
+    every key is an immutable value. A refusal raises and is not cached (our choice of
+    size: the repeated configurations of a study)."""
+    if motor is not None:
+        check_motor_moves(motor, vehicle, surface)
+    kw: dict[str, Any] = {}
+    if mode != "torque":
+        g = gains or speed_loop_gains(vehicle, period_s)
+        check_loop_stable(vehicle, g, period_s)
+        pr = vehicle.loads_N * vehicle.radii_m
+        wmax = max_wheel_speed_rad_s
+        if mode == "twist" and wmax is None and motor is not None:
+            wmax = sustainable_wheel_speed(motor, vehicle, surface)
+        kw = dict(
+            kp=g.kp_Nm_s_per_rad,
+            ki=g.ki_Nm_per_rad,
+            feedforward=feedforward and g.feedforward,
+            ff_k=surface.rolling_K_s_per_m * vehicle.radii_m * pr,
+            ff_f0=surface.rolling_F0 * pr,
+            jac=jacobian(vehicle),
+            max_wheel_speed_rad_s=wmax,
+        )
+    row = DL.control_row(_MODE_CODE[mode], n_sub, motor=motor, **kw)
+    row.flags.writeable = False
+    return row
+
+
 def simulate_drive(
     vehicle: Vehicle | str,
     surface: Surface | str,
@@ -319,32 +367,22 @@ def simulate_drive(
     s0 = _model_state(spec, veh, _initial_state(initial, 1))[0]
     c = command
     notes: list[str] = []
-    if c.motor is not None:
-        check_motor_moves(c.motor, veh, surface)
-    kw: dict[str, Any] = {}
     n_sub = 1
+    period = dt_s
     if c.mode != "torque":
         period = dt_s if c.control_period_s is None else c.control_period_s
         require_positive("control_period_s", period)
         n_sub = int(round(period / dt_s))
         if n_sub < 1 or abs(n_sub * dt_s - period) > 1e-9 * period:
             raise UserInputError("control_period_s", period, f"a whole multiple of dt_s = {dt_s}")
-        gains = c.gains or speed_loop_gains(veh, period)
-        check_loop_stable(veh, gains, period)
-        pr = veh.loads_N * veh.radii_m
-        wmax = c.max_wheel_speed_rad_s
-        if c.mode == "twist" and wmax is None and c.motor is not None:
-            wmax = sustainable_wheel_speed(c.motor, veh, surface)
-        kw = dict(
-            kp=gains.kp_Nm_s_per_rad,
-            ki=gains.ki_Nm_per_rad,
-            feedforward=c.feedforward and gains.feedforward,
-            ff_k=surface.rolling_K_s_per_m * veh.radii_m * pr,
-            ff_f0=surface.rolling_F0 * pr,
-            jac=jacobian(veh),
-            max_wheel_speed_rad_s=wmax,
-        )
-    row = DL.control_row(_MODE_CODE[c.mode], n_sub, motor=c.motor, **kw)
+    key = (c.mode, n_sub, float(period), veh, surface, c.motor, c.gains,
+           c.max_wheel_speed_rad_s, c.feedforward)  # fmt: skip
+    try:
+        row = _control_row(*key)
+    except TypeError:  # an unhashable parameter (e.g. a 0-d array in a motor): not cached
+        row = _control_row.__wrapped__(*key)
+    # the cached row is read-only; the loop takes a writeable one (one array type compiled)
+    row = row.copy()
     values = c.values
     if values.shape[1] == 3:  # a twist: (vx, vy, omega, 0) rows for the 4-wide schedule
         values = np.concatenate([values, np.zeros((values.shape[0], 1))], axis=1)
