@@ -143,15 +143,14 @@ class DriveRecord:
     wheel for the whole run: electrical, mechanical (at the wheel), copper loss, gear loss;
     ``scale`` (n,) the twist scale (1: as commanded).
 
-    ``rates``, ``current_A``, ``electrical_energy`` and ``energies_J`` follow from the
-    samples: ``signals`` (the drive loop's) derives them on first access, once.
+    ``command``, ``scale``, ``rates``, ``current_A``, ``electrical_energy`` and
+    ``energies_J`` follow from the samples and the command: ``signals`` (the drive loop's)
+    derives them on first access, once.
     """
 
     mode: str
     t: np.ndarray
-    command: np.ndarray
     saturated: np.ndarray
-    scale: np.ndarray
     signals: Callable[[], dict[str, np.ndarray]] = field(repr=False, compare=False)
     motor: Motor | None = None
     notes: list[str] = field(default_factory=list)
@@ -159,6 +158,14 @@ class DriveRecord:
     @cached_property
     def _derived(self) -> dict[str, np.ndarray]:
         return self.signals()
+
+    @property
+    def command(self) -> np.ndarray:
+        return self._derived["command"]
+
+    @property
+    def scale(self) -> np.ndarray:
+        return self._derived["scale"]
 
     @property
     def rates(self) -> np.ndarray:
@@ -403,10 +410,9 @@ def simulate_drive(
         values,
     )
     t = np.arange(n_steps // record_every + 1) * dt_s * record_every
-    scales = out["scale"]
-    smallest = float(np.min(scales))
+    smallest = out["smallest_scale"]
     if smallest < 1.0:
-        first = float(t[np.argmax(scales < 1.0)])
+        first = float(t[out["first_scaled"]])
         notes.append(
             f"twist beyond what the wheels reach: scaled to {smallest:.3g} of the "
             f"command from t = {first:g} s (direction kept)"
@@ -419,9 +425,7 @@ def simulate_drive(
     traj.meta["drive"] = DriveRecord(
         mode=c.mode,
         t=t,
-        command=out["command"],
         saturated=out["saturated"],
-        scale=scales,
         signals=signals,
         motor=c.motor,
         notes=notes,

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import Any
 
 import numba as nb
 import numpy as np
@@ -124,7 +125,9 @@ W_M = 20  # torques held over the step [N m]
 W_CUR = 24  # motor currents of the step [A]
 W_SAT = 28  # 1.0: the step's torque is clipped
 W_CSAT = 32  # 1.0: the PI output was clipped at its control instant
-WORK_SIZE = 36
+W_SMIN = 36  # out: the smallest twist scale of the samples (1.0: none scaled)
+W_SFIRST = 37  # out: the first sample whose twist scale is below 1 (-1: none)
+WORK_SIZE = 38
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
@@ -219,14 +222,20 @@ def _account(m, w0, w1, dt, c, acc, i):
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
-def _record(rec, w, scale, torques, saturated, command, scales):
-    """The drive signals the loop itself records at sample rec (the rest: :func:`derive`);
-    the records (n_rec, 4) row-major as pointers (``saturated``: its bytes, 0 or 1)."""
+def _record(rec, w, scale, smin, first, torques, saturated):
+    """The drive signals the loop itself records at sample rec (the rest, the commanded
+    wheel speeds and the twist scale among them: :func:`derive`, :func:`derive_command`);
+    the records (n_rec, 4) row-major as pointers (``saturated``: its bytes, 0 or 1).
+    Returns the smallest twist scale of the samples so far and the first sample scaled
+    (-1: none yet), for the run's note."""
     for i in range(4):
         torques[4 * rec + i] = w[W_M + i]
         saturated[4 * rec + i] = 1 if w[W_SAT + i] > 0.5 else 0
-        command[4 * rec + i] = w[W_WCMD + i]
-    scales[rec] = scale
+    if scale < smin:
+        smin = scale
+        if first < 0:
+            first = rec
+    return smin, first
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
@@ -252,13 +261,6 @@ def _noslip_rates(s, p, rates, at):
     """The four wheel rates [rad/s] at state s (6,) into rates[at : at + 4]."""
     for i in range(4):
         rates[at + i] = _noslip_rate(p, i, s[3], s[4], s[5])
-
-
-@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
-def _fresh(n, every_step, pi, n_sub):
-    """Whether step n (re)computes the torque command: the first step, every step of a
-    torque schedule, every control instant of the PI modes."""
-    return n == 0 or every_step or (pi and n % n_sub == 0)
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
@@ -289,7 +291,7 @@ def _step_torques(fresh, n, t, dt, w, c, csched, scale, knot_m):
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
-def _record_pointers(acc, states, stuck, torques, saturated, command, scales, current, e_elec):
+def _record_pointers(acc, states, stuck, torques, saturated, current, e_elec):
     """Pointers (:mod:`.pointers`) of the energy accumulator and the records, in this order
     (the loops' arguments: the caller keeps them alive)."""
     return (
@@ -298,8 +300,6 @@ def _record_pointers(acc, states, stuck, torques, saturated, command, scales, cu
         data_pointer(stuck),
         data_pointer(torques),
         data_pointer(saturated),
-        data_pointer(command),
-        data_pointer(scales),
         data_pointer(current),
         data_pointer(e_elec),
     )
@@ -308,17 +308,20 @@ def _record_pointers(acc, states, stuck, torques, saturated, command, scales, cu
 @nb.njit(cache=True, error_model="numpy", nogil=True)
 def drive_loop_noslip(
     s0, dt, n_steps, record_every, p, c, cmd_t, cmd_v, states, stuck, torques, saturated,
-    command, scales, current, e_elec, acc, work,
+    current, e_elec, acc, work,
 ):  # fmt: skip
     """Run a no-slip model (state 6) under the drive train for n_steps steps of dt from s0;
     records every ``record_every`` steps into states (n_rec, 6), stuck (n_rec,), torques
-    (n_rec, 4) [N m], saturated (n_rec, 4), command (n_rec, 4) [rad/s] and scales (n_rec,)
-    (boolean flags). Record 0 holds the initial state with the first step's
-    torques. With ``record_every`` > 1 the loop also accounts the energy of every step
-    (acc (4, 4), E_* columns) and records current (n_rec, 4) [A] and e_elec (n_rec,) [J];
-    with 1 :func:`derive` does it after the run from the samples (the same arithmetic in
-    the same order: the same numbers, and the loop keeps to what the next step needs).
-    ``work``: WORK_SIZE zeros, the loop's working row (W_* offsets).
+    (n_rec, 4) [N m] and saturated (n_rec, 4) (boolean flags). Record 0 holds the initial
+    state with the first step's torques. With ``record_every`` > 1 the loop also accounts
+    the energy of every step (acc (4, 4), E_* columns) and records current (n_rec, 4) [A]
+    and e_elec (n_rec,) [J]; with 1 :func:`derive` does it after the run from the samples
+    (the same arithmetic in the same order: the same numbers, and the loop keeps to what
+    the next step needs). The commanded wheel speeds and the twist scale of the samples are
+    functions of the command alone (:func:`derive_command`); the loop leaves in ``work``
+    (WORK_SIZE zeros, its working row, W_* offsets) the smallest scale recorded and its
+    first sample (W_SMIN, W_SFIRST). Storing them per step cost ~40 bytes a step of fresh
+    memory, the page faults of a long run.
 
     Every array is used through a pointer (:mod:`.pointers`; all C-contiguous): handed to
     the inlined leaves, an array costs a reference count each time (~5 ns a call), a
@@ -335,11 +338,16 @@ def drive_loop_noslip(
     nq = data_pointer(nxt)
     kq = data_pointer(knot_m)
     w = data_pointer(work)
-    aq, st, stk, tq, sat, cmd, scl, cur, eel = _record_pointers(
-        acc, states, stuck, torques, saturated, command, scales, current, e_elec
+    aq, st, stk, tq, sat, cur, eel = _record_pointers(
+        acc, states, stuck, torques, saturated, current, e_elec
     )
     n_sub = int(cq[C_NSUB])
     scale = 1.0
+    smin = 1.0  # the smallest twist scale recorded, and its first sample (the run's note)
+    first = -1
+    # the next step that (re)computes the command: a counter, not n % n_sub (an integer
+    # division per step on the path to the torques); torque mode: the first step only
+    next_ctl = 0
     for j in range(6):
         st[j] = sq[j]
     stk[0] = 0
@@ -359,12 +367,15 @@ def drive_loop_noslip(
     k0 = np.int64(0)
     for n in range(n_steps):
         t = n * dt
-        fresh = _fresh(n, every_step, pi, n_sub)
+        # the first step, every step of a torque schedule, every control instant (PI)
+        fresh = n == next_ctl or every_step
+        if fresh and pi:
+            next_ctl = n + n_sub
         if fresh or motor:
             scale = _step_torques(fresh, n, t, dt, w, cq, csched, scale, kq)
         held = rk4_step_events(s, t, dt, knot_t, knot_m, k0, p, nxt)[1]
         if n == 0:
-            _record(0, w, scale, tq, sat, cmd, scl)
+            smin, first = _record(0, w, scale, smin, first, tq, sat)
         if account:
             _noslip_rates(nq, pq, w, W_RATES1)
             for i in range(4):
@@ -382,16 +393,18 @@ def drive_loop_noslip(
             for j in range(6):
                 st[6 * rec + j] = sq[j]
             stk[rec] = 1 if held else 0
-            _record(rec, w, scale, tq, sat, cmd, scl)
+            smin, first = _record(rec, w, scale, smin, first, tq, sat)
             if account:
                 _record_energy(rec, w, aq, cur, eel)
             rec += 1
+    w[W_SMIN] = smin
+    w[W_SFIRST] = first
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
 def drive_loop_slip(
     s0, dt, n_steps, record_every, p, c, cmd_t, cmd_v, states, stuck, torques, saturated,
-    command, scales, current, e_elec, acc, work,
+    current, e_elec, acc, work,
 ):  # fmt: skip
     """As :func:`drive_loop_noslip` for the model ``slip`` (state 10: the wheel rates are
     states; stuck: all four wheels held at zero rate in the step)."""
@@ -407,11 +420,16 @@ def drive_loop_slip(
     nq = data_pointer(nxt)
     kq = data_pointer(knot_m)
     w = data_pointer(work)
-    aq, st, stk, tq, sat, cmd, scl, cur, eel = _record_pointers(
-        acc, states, stuck, torques, saturated, command, scales, current, e_elec
+    aq, st, stk, tq, sat, cur, eel = _record_pointers(
+        acc, states, stuck, torques, saturated, current, e_elec
     )
     n_sub = int(cq[C_NSUB])
     scale = 1.0
+    smin = 1.0  # the smallest twist scale recorded, and its first sample (the run's note)
+    first = -1
+    # the next step that (re)computes the command: a counter, not n % n_sub (an integer
+    # division per step on the path to the torques); torque mode: the first step only
+    next_ctl = 0
     for j in range(10):
         st[j] = sq[j]
     stk[0] = 0
@@ -428,12 +446,15 @@ def drive_loop_slip(
         t = n * dt
         for i in range(4):
             w[W_RATES + i] = sq[6 + i]
-        fresh = _fresh(n, every_step, pi, n_sub)
+        # the first step, every step of a torque schedule, every control instant (PI)
+        fresh = n == next_ctl or every_step
+        if fresh and pi:
+            next_ctl = n + n_sub
         if fresh or motor:
             scale = _step_torques(fresh, n, t, dt, w, cq, csched, scale, kq)
         slip_step(s, t, dt, knot_t, knot_m, k0, p, nxt, held4, ws)
         if n == 0:
-            _record(0, w, scale, tq, sat, cmd, scl)
+            smin, first = _record(0, w, scale, smin, first, tq, sat)
         if account:
             for i in range(4):
                 w[W_CUR + i] = _account(w[W_M + i], w[W_RATES + i], nq[6 + i], dt, cq, aq, i)
@@ -447,10 +468,12 @@ def drive_loop_slip(
             for j in range(10):
                 st[10 * rec + j] = sq[j]
             stk[rec] = 1 if held4[0] and held4[1] and held4[2] and held4[3] else 0
-            _record(rec, w, scale, tq, sat, cmd, scl)
+            smin, first = _record(rec, w, scale, smin, first, tq, sat)
             if account:
                 _record_energy(rec, w, aq, cur, eel)
             rec += 1
+    w[W_SMIN] = smin
+    w[W_SFIRST] = first
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
@@ -505,6 +528,35 @@ def derive(states, torques, record_every, dt, p, c, rates, current, e_elec, acc)
     e_elec[0] = e_elec[1]
 
 
+@nb.njit(cache=True, error_model="numpy", nogil=True)
+def derive_command(record_every, dt, c, cmd_t, cmd_v, command, scales):
+    """The commanded wheel speeds (n_rec, 4) [rad/s] (NaN in torque mode) and the twist
+    scale (n_rec,) at the samples, after the run: the command of the control instant that
+    started the period of the step ending at each sample (sample 0: the first step's), by
+    the loop's own :func:`_command_speeds` at the same time n dt (the same numbers). A
+    constant command (one knot) is evaluated once, as the loop does."""
+    n_rec = scales.shape[0]
+    c = data_pointer(c)
+    if c[C_MODE] == MODE_TORQUE:
+        for k in range(n_rec):
+            for i in range(4):
+                command[k, i] = np.nan
+            scales[k] = 1.0
+        return
+    work = np.zeros(WORK_SIZE)
+    w = data_pointer(work)
+    csched = schedule(cmd_t, cmd_v)
+    n_sub = int(c[C_NSUB])
+    scale = 1.0
+    for k in range(n_rec):
+        if k == 0 or csched[2] > 1:
+            n = 0 if k == 0 else k * record_every - 1  # the step that ends at sample k
+            scale = _command_speeds((n - n % n_sub) * dt, c, csched, w)
+        for i in range(4):
+            command[k, i] = w[W_WCMD + i]
+        scales[k] = scale
+
+
 def control_row(
     mode: int,
     n_sub: int,
@@ -552,19 +604,21 @@ def run_drive_loop(
     control: np.ndarray,
     cmd_t: np.ndarray,
     cmd_v: np.ndarray,
-) -> tuple[dict[str, np.ndarray], Callable[[], dict[str, np.ndarray]]]:
+) -> tuple[dict[str, Any], Callable[[], dict[str, np.ndarray]]]:
     """Allocate the records and run the compiled loop of one vehicle; returns the records
     and a function that derives, when called, the signals that follow from the samples
-    (:func:`derive`: rates, current, electrical_energy, energies; a run whose caller never
-    reads them does not pay for them, as a trajectory's derived signals). ``cmd_v`` (K, 4):
-    torques [N m], wheel speeds [rad/s] or twists (vx, vy, omega, 0) at the knot times
-    ``cmd_t`` (K,) [s], piecewise linear, held outside. The records by name: states,
-    stuck, torques, saturated, command, scale, and (filled by the function) rates, current,
-    electrical_energy (per sample, see :func:`drive_loop_noslip`, :func:`derive`) and
-    energies (4, 4; E_* columns)."""
+    and the command (:func:`derive`: rates, current, electrical_energy, energies;
+    :func:`derive_command`: command, scale; a run whose caller never reads them does not
+    pay for them, as a trajectory's derived signals). ``cmd_v`` (K, 4): torques [N m],
+    wheel speeds [rad/s] or twists (vx, vy, omega, 0) at the knot times ``cmd_t`` (K,) [s],
+    piecewise linear, held outside. The records by name: states, stuck, torques,
+    saturated, the smallest twist scale of the samples (``smallest_scale``, a float) and
+    the first sample scaled below 1 (``first_scaled``, an int, -1: none), and (filled by
+    the function) command, scale, rates, current, electrical_energy (per sample, see
+    :func:`drive_loop_noslip`, :func:`derive`) and energies (4, 4; E_* columns)."""
     n_rec = n_steps // record_every + 1
     dim = s0.shape[0]
-    out = {
+    out: dict[str, Any] = {
         "states": np.empty((n_rec, dim)),
         "stuck": np.zeros(n_rec, dtype=np.bool_),
         "torques": np.empty((n_rec, 4)),
@@ -578,8 +632,11 @@ def run_drive_loop(
     }
     params = np.ascontiguousarray(params, dtype=np.float64)
     control = np.ascontiguousarray(control, dtype=np.float64)
+    cmd_t = np.ascontiguousarray(cmd_t, dtype=np.float64)
+    cmd_v = np.ascontiguousarray(np.asarray(cmd_v, dtype=np.float64).reshape(1, -1, 4))
     dt = float(dt)
     record_every = int(record_every)
+    work = np.zeros(WORK_SIZE)
     fn = drive_loop_slip if slip else drive_loop_noslip
     fn(
         np.ascontiguousarray(s0, dtype=np.float64),
@@ -588,19 +645,19 @@ def run_drive_loop(
         record_every,
         params,
         control,
-        np.ascontiguousarray(cmd_t, dtype=np.float64),
-        np.ascontiguousarray(np.asarray(cmd_v, dtype=np.float64).reshape(1, -1, 4)),
+        cmd_t,
+        cmd_v,
         out["states"],
         out["stuck"],
         out["torques"],
         out["saturated"],
-        out["command"],
-        out["scale"],
         out["current"],
         out["electrical_energy"],
         out["energies"],
-        np.zeros(WORK_SIZE),
+        work,
     )
+    out["smallest_scale"] = float(work[W_SMIN])
+    out["first_scaled"] = int(work[W_SFIRST])
 
     def finish() -> dict[str, np.ndarray]:
         derive(
@@ -615,6 +672,8 @@ def run_drive_loop(
             out["electrical_energy"],
             out["energies"],
         )
-        return {k: out[k] for k in ("rates", "current", "electrical_energy", "energies")}
+        derive_command(record_every, dt, control, cmd_t, cmd_v, out["command"], out["scale"])
+        names = ("command", "scale", "rates", "current", "electrical_energy", "energies")
+        return {k: out[k] for k in names}
 
     return out, finish
