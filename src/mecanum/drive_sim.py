@@ -337,7 +337,7 @@ def _control_row(
             jac=jacobian(vehicle),
             max_wheel_speed_rad_s=wmax,
         )
-    row = DL.control_row(_MODE_CODE[mode], n_sub, motor=motor, **kw)
+    row = DL.control_row(_MODE_CODE[mode], n_sub, motor=motor, radii_m=vehicle.radii_m, **kw)
     row.flags.writeable = False
     return row
 

@@ -223,20 +223,36 @@ class Motor:
             "gear_loss_W": p_shaft - t * w,
         }
 
+    @property
+    def limit_constants(self) -> tuple[float, float, float, float, float]:
+        """The constants of :meth:`torque_limits`, multiplied out once so that the limits at
+        a wheel rate w need no division (the compiled drive loop clips with the same ones):
+        k_t i_max [N m], k_t U / R [N m] and k_t k_e G / R [N m s/rad] on the motor side
+        (T_m <= k_t U / R - (k_t k_e G / R) w is the supply's limit k_t (U - k_e G w) / R),
+        and the wheel torque per motor torque G eta (driving) and G / eta (braking)."""
+        kt, ke, r = self.torque_constant_Nm_per_A, self.back_emf_V_s_per_rad, self.resistance_ohm
+        g, eta = self.gear_ratio, self.gear_efficiency
+        return (
+            kt * self.current_limit_A,
+            kt * self.supply_voltage_V / r,
+            kt * ke * g / r,
+            g * eta,
+            g / eta,
+        )
+
     def torque_limits(self, wheel_rate_rad_s) -> tuple[np.ndarray, np.ndarray]:
         """(lowest, highest) wheel torque [N m] the drive can give at a wheel rate [rad/s]:
         the supply and current limits on the motor side (module docstring), through the gear
-        (driving quadrant: G eta T_m; braking quadrant: G T_m / eta)."""
+        (driving quadrant: G eta T_m; braking quadrant: G T_m / eta), with the constants of
+        :attr:`limit_constants`."""
         w = np.asarray(wheel_rate_rad_s, dtype=float)
-        wm = self.gear_ratio * w
-        kt, ke, r = self.torque_constant_Nm_per_A, self.back_emf_V_s_per_rad, self.resistance_ohm
-        u, imax = self.supply_voltage_V, self.current_limit_A
-        tm_hi = np.minimum(kt * imax, kt * (u - ke * wm) / r)
-        tm_lo = np.maximum(-kt * imax, kt * (-u - ke * wm) / r)
-        g, eta = self.gear_ratio, self.gear_efficiency
+        tmax, tu, tw, g_drive, g_brake = self.limit_constants
+        drop = tw * w
+        tm_hi = np.minimum(tmax, tu - drop)
+        tm_lo = np.maximum(-tmax, -tu - drop)
 
         def to_wheel(tm):
-            return np.where(tm * w < 0.0, g * tm / eta, g * eta * tm)
+            return tm * np.where(tm * w < 0.0, g_brake, g_drive)
 
         return to_wheel(tm_lo), to_wheel(tm_hi)
 

@@ -39,7 +39,7 @@ from typing import Any
 import numba as nb
 import numpy as np
 
-from .kernel import R0, _torques4_side, _v, rk4_step_events, schedule
+from .kernel import _torques4_side, _v, rk4_step_events, schedule
 from .pointers import data_pointer
 from .slip_kernel import WORKSPACE_SIZE, slip_step
 
@@ -65,7 +65,13 @@ C_U = 30
 C_IMAX = 31
 C_GEAR = 32
 C_ETA = 33
-CONTROL_SIZE = 34
+C_TMAX = 34  # k_t i_max [N m], motor side (inf: no current limit)
+C_TU = 35  # k_t U / R [N m], motor side: the supply's limit at rest
+C_TW = 36  # k_t k_e G / R [N m s/rad]: its drop per wheel rad/s
+C_GD = 37  # G eta: wheel torque per motor torque, driving
+C_GB = 38  # G / eta: braking
+C_INVR = 39  # 1 / R per wheel (4) [1/m]
+CONTROL_SIZE = 43
 
 # ---- energies per wheel at the end of the run (4, 4) -------------------------------------
 E_ELEC = 0  # electrical energy [J]
@@ -76,25 +82,21 @@ E_GEAR = 3  # gear loss [J]
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
 def _to_wheel(tm, w, c):
-    g = c[C_GEAR]
-    eta = c[C_ETA]
-    return g * tm / eta if tm * w < 0.0 else g * eta * tm
+    return tm * (c[C_GB] if tm * w < 0.0 else c[C_GD])
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
 def clip_torque(m, w, c):
-    """Wheel torque m [N m] clipped to the motor's limits at wheel rate w [rad/s]; returns
-    (clipped torque, True if clipped). No motor (c[C_MOTOR] = 0): unchanged."""
+    """Wheel torque m [N m] clipped to the motor's limits at wheel rate w [rad/s]
+    (:meth:`mecanum.motor.Motor.torque_limits`, its constants from the control row: no
+    division on the path from the wheel rate to the torque); returns (clipped torque,
+    True if clipped). No motor (c[C_MOTOR] = 0): unchanged."""
     if c[C_MOTOR] < 0.5:
         return m, False
-    kt = c[C_KT]
-    ke = c[C_KE]
-    r = c[C_RES]
-    u = c[C_U]
-    imax = c[C_IMAX]
-    wm = c[C_GEAR] * w
-    tm_hi = min(kt * imax, kt * (u - ke * wm) / r)
-    tm_lo = max(-kt * imax, kt * (-u - ke * wm) / r)
+    tmax = c[C_TMAX]
+    drop = c[C_TW] * w
+    tm_hi = min(tmax, c[C_TU] - drop)
+    tm_lo = max(-tmax, -c[C_TU] - drop)
     lo = _to_wheel(tm_lo, w, c)
     hi = max(lo, _to_wheel(tm_hi, w, c))
     if m < lo:
@@ -250,17 +252,17 @@ def _record_energy(rec, w, acc, current, e_elec):
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
-def _noslip_rate(p, i, vx, vy, om):
+def _noslip_rate(p, c, i, vx, vy, om):
     """Rate of wheel i [rad/s] of a no-slip model from the body twist: its rolling speed
-    (the kernel's JR row) over its radius."""
-    return _v(p, i, vx, vy, om) / p[R0 + i]
+    (the kernel's JR row) times its inverse radius (the control row's C_INVR)."""
+    return _v(p, i, vx, vy, om) * c[C_INVR + i]
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
-def _noslip_rates(s, p, rates, at):
+def _noslip_rates(s, p, c, rates, at):
     """The four wheel rates [rad/s] at state s (6,) into rates[at : at + 4]."""
     for i in range(4):
-        rates[at + i] = _noslip_rate(p, i, s[3], s[4], s[5])
+        rates[at + i] = _noslip_rate(p, c, i, s[3], s[4], s[5])
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
@@ -361,7 +363,7 @@ def drive_loop_noslip(
     # the wheel rates at a step's start: for the motor's clip, the PI loops, the energies
     need_rates = account or motor or pi
     if need_rates:
-        _noslip_rates(sq, pq, w, W_RATES)
+        _noslip_rates(sq, pq, cq, w, W_RATES)
     # the vehicle row as an int64 variable, not the literal 0: a literal would make numba
     # compile the whole model step a second time beside the int64 copy the plain runs use
     k0 = np.int64(0)
@@ -377,14 +379,14 @@ def drive_loop_noslip(
         if n == 0:
             smin, first = _record(0, w, scale, smin, first, tq, sat)
         if account:
-            _noslip_rates(nq, pq, w, W_RATES1)
+            _noslip_rates(nq, pq, cq, w, W_RATES1)
             for i in range(4):
                 w[W_CUR + i] = _account(w[W_M + i], w[W_RATES + i], w[W_RATES1 + i], dt, cq, aq, i)
                 w[W_RATES + i] = w[W_RATES1 + i]  # the next step starts where this one ended
             if n == 0:
                 _record_energy(0, w, aq, cur, eel)
         elif need_rates:
-            _noslip_rates(nq, pq, w, W_RATES)
+            _noslip_rates(nq, pq, cq, w, W_RATES)
         for j in range(6):
             sq[j] = nq[j]
         count += 1
@@ -494,7 +496,7 @@ def derive(states, torques, record_every, dt, p, c, rates, current, e_elec, acc)
             if slip:
                 rates[k, i] = states[k, 6 + i]
             else:
-                rates[k, i] = _noslip_rate(p, i, states[k, 3], states[k, 4], states[k, 5])
+                rates[k, i] = _noslip_rate(p, c, i, states[k, 3], states[k, 4], states[k, 5])
     if record_every != 1:
         return
     # wheel by wheel with the sums in registers (through acc, every row waited for the
@@ -568,8 +570,10 @@ def control_row(
     jac: np.ndarray | None = None,
     max_wheel_speed_rad_s: float | None = None,
     motor=None,
+    radii_m: np.ndarray | None = None,
 ) -> np.ndarray:
-    """The control row the loops read (layout: the C_* offsets of this module)."""
+    """The control row the loops read (layout: the C_* offsets of this module).
+    ``radii_m``: the wheel radii of the no-slip model's row (its rates from the twist)."""
     c = np.zeros(CONTROL_SIZE)
     c[C_MODE] = mode
     c[C_NSUB] = n_sub
@@ -591,6 +595,9 @@ def control_row(
         c[C_IMAX] = motor.current_limit_A
         c[C_GEAR] = motor.gear_ratio
         c[C_ETA] = motor.gear_efficiency
+        c[C_TMAX], c[C_TU], c[C_TW], c[C_GD], c[C_GB] = motor.limit_constants
+    if radii_m is not None:
+        c[C_INVR : C_INVR + 4] = 1.0 / np.asarray(radii_m, dtype=float)
     return c
 
 
