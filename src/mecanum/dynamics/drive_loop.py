@@ -61,17 +61,15 @@ C_MOTOR = 26  # 1.0 if a motor limits the torques
 C_KT = 27
 C_KE = 28
 C_RES = 29
-C_U = 30
-C_IMAX = 31
-C_GEAR = 32
-C_ETA = 33
-C_TMAX = 34  # k_t i_max [N m], motor side (inf: no current limit)
-C_TU = 35  # k_t U / R [N m], motor side: the supply's limit at rest
-C_TW = 36  # k_t k_e G / R [N m s/rad]: its drop per wheel rad/s
-C_GD = 37  # G eta: wheel torque per motor torque, driving
-C_GB = 38  # G / eta: braking
-C_INVR = 39  # 1 / R per wheel (4) [1/m]
-CONTROL_SIZE = 43
+C_GEAR = 30
+C_ETA = 31
+C_TMAX = 32  # k_t i_max [N m], motor side (inf: no current limit)
+C_TU = 33  # k_t U / R [N m], motor side: the supply's limit at rest
+C_TW = 34  # k_t k_e G / R [N m s/rad]: its drop per wheel rad/s
+C_GD = 35  # G eta: wheel torque per motor torque, driving
+C_GB = 36  # G / eta: braking
+C_INVR = 37  # 1 / R per wheel (4) [1/m]
+CONTROL_SIZE = 41
 
 # ---- energies per wheel at the end of the run (4, 4) -------------------------------------
 E_ELEC = 0  # electrical energy [J]
@@ -591,8 +589,6 @@ def control_row(
         c[C_KT] = motor.torque_constant_Nm_per_A
         c[C_KE] = motor.back_emf_V_s_per_rad
         c[C_RES] = motor.resistance_ohm
-        c[C_U] = motor.supply_voltage_V
-        c[C_IMAX] = motor.current_limit_A
         c[C_GEAR] = motor.gear_ratio
         c[C_ETA] = motor.gear_efficiency
         c[C_TMAX], c[C_TU], c[C_TW], c[C_GD], c[C_GB] = motor.limit_constants
