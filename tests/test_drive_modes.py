@@ -281,6 +281,30 @@ def test_a_repeated_drive_train_set_up_is_the_same_run_and_refused_every_time() 
                                                                   motor=weak), 0.1)  # fmt: skip
 
 
+def test_the_compiled_clip_is_the_motor_law_in_both_quadrants() -> None:
+    """The loop's clip (limit constants multiplied out) gives bitwise Motor.saturate, and
+    both the law as written, k_t (+-U - k_e G w) / R within +-k_t i_max, through G eta
+    (driving) or G / eta (braking), to rounding."""
+    from mecanum.dynamics import drive_loop as DL
+
+    m = Motor.from_stall(stall_torque_Nm=0.35, no_load_speed_rad_s=400.0, voltage_V=12.0,
+                         current_limit_A=1.5, gear_ratio=10.0, gear_efficiency=0.8)  # fmt: skip
+    row = DL.control_row(DL.MODE_TORQUE, 1, motor=m)
+    w = np.linspace(-60.0, 60.0, 41)
+    lo, hi = m.torque_limits(w)
+    kt, ke, r, g, eta = 12.0 / 400.0, 12.0 / 400.0, 12.0 * 12.0 / 400.0 / 0.35, 10.0, 0.8
+    tm_hi = np.minimum(kt * 1.5, kt * (12.0 - ke * g * w) / r)
+    tm_lo = np.maximum(-kt * 1.5, kt * (-12.0 - ke * g * w) / r)
+    for tm, got in ((tm_lo, lo), (tm_hi, hi)):
+        law = np.where(tm * w < 0.0, g * tm / eta, g * eta * tm)
+        np.testing.assert_allclose(got, law, rtol=1e-14, atol=1e-15)
+    for torque in (-3.0, -0.5, 0.0, 0.4, 3.0):
+        want, flag = m.saturate(np.full(w.size, torque), w)
+        got = [DL.clip_torque(torque, wi, row) for wi in w]
+        np.testing.assert_array_equal([x[0] for x in got], want)
+        np.testing.assert_array_equal([x[1] for x in got], flag)
+
+
 # ---- scenario files: [drive] mode and [motor] ----------------------------------------------
 EXAMPLES = __import__("pathlib").Path(__file__).resolve().parents[1] / "examples"
 
