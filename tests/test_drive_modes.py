@@ -259,6 +259,52 @@ def test_unstable_gains_are_refused_by_the_compiled_loop() -> None:
         simulate_drive(MIXED, CONCRETE, cmd, 1.0, 1e-3)
 
 
+def test_a_repeated_drive_train_set_up_is_the_same_run_and_refused_every_time() -> None:
+    """The control row is cached per configuration: a second run is bitwise the first, the
+    cached row cannot be changed, and a refusal is raised again (not cached)."""
+    from mecanum.drive_sim import _control_row
+
+    motor = Motor.from_stall(stall_torque_Nm=0.1, no_load_speed_rad_s=100.0, voltage_V=12.0,
+                             current_limit_A=2.0, gear_ratio=10.0)  # fmt: skip
+    cmd = DriveCommand.constant("twist", [0.4, 0.2, 0.3], motor=motor)
+    a, b = (simulate_drive(MIXED, CONCRETE, cmd, 0.2, 1e-3) for _ in range(2))
+    np.testing.assert_array_equal(a.states, b.states)
+    np.testing.assert_array_equal(a.torques, b.torques)
+    key = ("twist", 1, 1e-3, MIXED, CONCRETE, motor, None, None, True)
+    with pytest.raises(ValueError):
+        _control_row(*key)[0] = 1.0
+    weak = Motor.from_stall(stall_torque_Nm=0.35, no_load_speed_rad_s=400.0, voltage_V=12.0,
+                            current_limit_A=0.05, gear_ratio=10.0)  # fmt: skip
+    for _ in range(2):
+        with pytest.raises(UserInputError, match="breakaway current"):
+            simulate_drive(MIXED, CONCRETE, DriveCommand.constant("torque", [0.1] * 4,
+                                                                  motor=weak), 0.1)  # fmt: skip
+
+
+def test_the_compiled_clip_is_the_motor_law_in_both_quadrants() -> None:
+    """The loop's clip (limit constants multiplied out) gives bitwise Motor.saturate, and
+    both the law as written, k_t (+-U - k_e G w) / R within +-k_t i_max, through G eta
+    (driving) or G / eta (braking), to rounding."""
+    from mecanum.dynamics import drive_loop as DL
+
+    m = Motor.from_stall(stall_torque_Nm=0.35, no_load_speed_rad_s=400.0, voltage_V=12.0,
+                         current_limit_A=1.5, gear_ratio=10.0, gear_efficiency=0.8)  # fmt: skip
+    row = DL.control_row(DL.MODE_TORQUE, 1, motor=m)
+    w = np.linspace(-60.0, 60.0, 41)
+    lo, hi = m.torque_limits(w)
+    kt, ke, r, g, eta = 12.0 / 400.0, 12.0 / 400.0, 12.0 * 12.0 / 400.0 / 0.35, 10.0, 0.8
+    tm_hi = np.minimum(kt * 1.5, kt * (12.0 - ke * g * w) / r)
+    tm_lo = np.maximum(-kt * 1.5, kt * (-12.0 - ke * g * w) / r)
+    for tm, got in ((tm_lo, lo), (tm_hi, hi)):
+        law = np.where(tm * w < 0.0, g * tm / eta, g * eta * tm)
+        np.testing.assert_allclose(got, law, rtol=1e-14, atol=1e-15)
+    for torque in (-3.0, -0.5, 0.0, 0.4, 3.0):
+        want, flag = m.saturate(np.full(w.size, torque), w)
+        got = [DL.clip_torque(torque, wi, row) for wi in w]
+        np.testing.assert_array_equal([x[0] for x in got], want)
+        np.testing.assert_array_equal([x[1] for x in got], flag)
+
+
 # ---- scenario files: [drive] mode and [motor] ----------------------------------------------
 EXAMPLES = __import__("pathlib").Path(__file__).resolve().parents[1] / "examples"
 
