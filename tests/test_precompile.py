@@ -192,3 +192,69 @@ def test_tracking_loop_and_metrics_pass_no_literal_to_shared_kernels():
         assert sigs, fn
         for sig in sigs:
             assert not any(isinstance(a, types.Literal) for a in sig), (fn, sig)
+
+
+_AUTO = """
+import sys, numpy as np
+from mecanum.studies.reproduce import QUICK, data_file, _tracking_scenario
+from mecanum.tracking import CompiledRun, run_compiled, run_tracking
+from mecanum.tracking.loop import run_compiled_ready
+sc = _tracking_scenario(data_file("track_sinusoid.toml"), QUICK).model_copy(
+    update={"duration_s": 0.5})
+path = sc.build_reference()
+run = CompiledRun(sc.build_vehicle(), sc.build_surface(), path, sc.build_controller("pid"),
+                  0.5, sc.dt_s, sc.tracking_initial_state(path))
+wrong = list(run._args())
+wrong[0] = wrong[0].astype(np.float32)  # types the cache has no entry for
+print(run.ready(), bool(run_compiled.overloads), run_compiled_ready(*wrong))
+print(run_tracking(sc, controller="fuzzy", engine="auto").engine, bool(run_compiled.overloads))
+"""
+
+
+def test_auto_engine_runs_the_compiled_loop_only_when_it_is_compiled_and_equals_simulate():
+    """engine="auto" (the quick report's tracking runs): through simulate() unless the
+    closed loop is compiled in this process or in numba's on-disk cache, where a new process
+    finds it by the cache index alone (loading it, never compiling); the two engines give
+    bitwise the same run, so the report does not depend on the cache."""
+    from mecanum.studies.reproduce import QUICK, _tracking_scenario
+    from mecanum.tracking import loop as L
+    from mecanum.tracking import run_compiled, run_tracking
+
+    sc = _tracking_scenario(SCENARIO, QUICK).model_copy(update={"duration_s": 2.0})
+    if not run_compiled.overloads and not L.run_compiled_ready(*_pid_run_args(sc)):
+        auto = run_tracking(sc, controller="fuzzy", engine="auto")
+        assert auto.engine == "simulate" and not run_compiled.overloads  # nothing compiled
+    for kind in ("fuzzy", "pid"):
+        sim = run_tracking(sc, controller=kind, engine="simulate")
+        comp = run_tracking(sc, controller=kind, engine="compiled")
+        auto = run_tracking(sc, controller=kind, engine="auto")
+        assert auto.engine == "compiled"
+        for r in (comp, auto):
+            for name in ("pose", "twist", "torques", "stuck"):
+                a, b = getattr(r.trajectory, name), getattr(sim.trajectory, name)
+                assert np.array_equal(a, b), (kind, r.engine, name)
+            assert np.array_equal(r.cross_track, sim.cross_track)
+            assert r.metrics == sim.metrics
+    # a new process: on disk (this process compiled or loaded it into the same cache)
+    out = subprocess.run(
+        [sys.executable, "-c", _AUTO], capture_output=True, text=True, check=True
+    ).stdout.split()
+    assert out == ["True", "False", "False", "compiled", "True"], out
+
+
+def _pid_run_args(sc) -> tuple:
+    from mecanum.tracking import CompiledRun
+
+    path = sc.build_reference()
+    ctrl = sc.build_controller("pid")
+    return CompiledRun(
+        sc.build_vehicle(), sc.build_surface(), path, ctrl, 0.5, sc.dt_s,
+        sc.tracking_initial_state(path),
+    )._args()  # fmt: skip
+
+
+def test_a_cache_check_that_fails_counts_as_not_compiled(monkeypatch):
+    from mecanum.tracking import loop as L
+
+    monkeypatch.setattr(L.run_compiled, "typeof_pyval", None)  # numba's internals changed
+    assert L.run_compiled_ready(np.zeros(6)) is False

@@ -174,9 +174,11 @@ class Setting:
     #: the MuJoCo validation section, when the extra is installed (full only)
     validation: bool = True
     #: how the tracking runs are integrated (:func:`mecanum.tracking.track`): "compiled"
-    #: (one numba loop; fastest warm) or "simulate" (the controller as a callable drive of
+    #: (one numba loop; fastest warm), "simulate" (the controller as a callable drive of
     #: simulate(), on the kernels the rest of the run compiles anyway: no closed loop to
-    #: compile, the same result; quick mode, to cut its cold start)
+    #: compile) or "auto" (the compiled loop if numba's cache holds it, else simulate():
+    #: quick mode, fast warm without compiling the loop cold). The same results, bitwise
+    #: (tests); the report's "About this run" says which engine ran.
     tracking_engine: str = "compiled"
     #: which kernels a second process compiles on a cold cache (:mod:`.precompile`):
     #: "tracking" (the controller and tracking kernels, while this process compiles the
@@ -212,11 +214,11 @@ class Setting:
             if self.identify_surfaces
             else ""
         )
-        engine = (
-            "; tracking through simulate() (no compiled closed loop)"
-            if self.tracking_engine == "simulate"
-            else ""
-        )
+        engine = {
+            "simulate": "; tracking through simulate() (no compiled closed loop)",
+            "auto": "; tracking through the compiled closed loop if already compiled, "
+            "else through simulate() (the same numbers)",
+        }.get(self.tracking_engine, "")
         beyond = (
             "; the wheel-slip section and, with the mujoco extra, the MuJoCo validation"
             if self.slip_section and self.validation
@@ -242,7 +244,8 @@ FULL = Setting(
 #: The quick look (our choice: three angles around the paper's two on concrete, a 10 s
 #: Fig. 13 run recorded every 10 ms, no extra paths, no reference check, synthetic trials
 #: on two floors, only the paper's figures, no wheel-slip or MuJoCo section, tracking
-#: through simulate() so that no compiled closed loop is built; on a cold cache the
+#: through the compiled loop only if it is compiled already (else simulate(), so that a
+#: cold run builds no compiled closed loop itself); on a cold cache the
 #: dynamics kernels compile in a second process while this one compiles the controller's:
 #: bench_reproduce.py measures its share of the full run).
 QUICK = Setting(
@@ -258,7 +261,7 @@ QUICK = Setting(
     identify_surfaces=("concrete", "wood"),
     slip_section=False,
     validation=False,
-    tracking_engine="simulate",
+    tracking_engine="auto",
     background="dynamics",
 )
 
@@ -642,7 +645,8 @@ def reproduce(
         with timed("Tuned controllers"):
             from .tuning_study import section as tuning_section
 
-            comp = tuning_section(rep, stage / "tuning", quick=quick)
+            comp = tuning_section(rep, stage / "tuning", engine=setting.tracking_engine)
+            engines = {r.engine for r in (fuzzy, pid, *comp.results.values())}
             result.key_numbers["tuning"] = comp.table.to_dict(orient="records")
 
         # ---- errata ------------------------------------------------------------------------
@@ -688,6 +692,7 @@ def reproduce(
                 {"item": "numpy", "value": np.__version__},
                 {"item": "command line", "value": cmd},
                 {"item": "mode", "value": f"{setting.name}: {setting.describe()}"},
+                {"item": "tracking engine", "value": ", ".join(sorted(engines))},
             ]
         )
         about.table(meta, "Run", "run-info")

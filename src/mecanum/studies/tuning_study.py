@@ -143,7 +143,7 @@ def tuning_comparison(
     disturbance. ``budget`` None: the shipped tuned controllers (Fig. 13 scenario); else
     both are tuned now with :func:`mecanum.tracking.tune` (``budget`` evaluations each).
     ``engine``: how the comparison runs are integrated (:func:`mecanum.tracking.track`;
-    "simulate" gives the same numbers without compiling the closed loop)."""
+    "simulate" and "auto" give the same numbers without compiling the closed loop)."""
     if scenario is None:
         sc = fig13_scenario()
     elif isinstance(scenario, TrackingScenario):
@@ -206,16 +206,19 @@ def plot_comparison(comp: TuningComparison):
     return fig
 
 
-def section(report: Any, folder: Path, quick: bool = False) -> TuningComparison:
+def section(
+    report: Any, folder: Path, quick: bool = False, engine: str | None = None
+) -> TuningComparison:
     """Add the comparison to a :class:`mecanum.report.Report` (its own section), writing
     ``folder``/tuning_comparison.csv and tuning_comparison.png. Uses the shipped tuned
-    controllers in both modes (tuning them takes minutes; the section says so)."""
+    controllers in both modes (tuning them takes minutes; the section says so). ``engine``
+    (:func:`mecanum.tracking.track`; default "compiled", in quick mode "auto")."""
     from ..io import atomic_write_text
     from ..plots import save
 
-    # quick mode integrates through simulate(): the same numbers (the two engines agree, a
-    # tested property) without compiling the closed loop, which dominates a cold quick run
-    comp = tuning_comparison(engine="simulate" if quick else "compiled")
+    # quick mode: the compiled loop only if it is compiled already, else simulate(): the
+    # same numbers (bitwise; tests) without compiling the closed loop on a cold cache
+    comp = tuning_comparison(engine=engine or ("auto" if quick else "compiled"))
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     atomic_write_text(

@@ -21,7 +21,7 @@ from ..simulate import Trajectory, build_trajectory, prepare, simulate, validate
 from ..surface import Surface
 from ..vehicle import Vehicle
 from .drive import TrackingDrive
-from .loop import run_compiled
+from .loop import run_compiled, run_compiled_ready
 from .metrics import (
     SATURATION_WARN_FRACTION,
     TrackingResult,
@@ -57,7 +57,11 @@ def track(
         initial: (X, Y, psi, vx, vy, omega); default: at rest at the path's start, heading
             along its tangent.
         engine: "compiled" (one numba loop, fast) or "simulate" (the law as a callable
-            drive of :func:`mecanum.simulate.simulate`).
+            drive of :func:`mecanum.simulate.simulate`); the two give bitwise the same
+            run. "auto": "compiled" if the loop is compiled already (in this process or in
+            numba's on-disk cache, :meth:`CompiledRun.ready`), else "simulate", which
+            compiles no closed loop (a short run that would otherwise wait seconds for its
+            first compilation); the result's ``engine`` says which one ran.
         record_every: keep every k-th step.
     """
     if engine not in ENGINES:
@@ -71,6 +75,22 @@ def track(
     if n_sub < 1 or abs(n_sub * dt_s - period) > 1e-9:
         raise UserInputError("controller.control_period_s", period, f"a multiple of dt_s = {dt_s}")
     t_wall = time.perf_counter()
+    run = None
+    if engine != "simulate":
+        run = CompiledRun(
+            vehicle,
+            surface,
+            path,
+            controller,
+            duration_s,
+            dt_s,
+            s0,
+            model,
+            record_every,
+            **model_options,
+        )
+        if engine == "auto":
+            engine = "compiled" if run.ready() else "simulate"
     if engine == "simulate":
         drive = TrackingDrive(controller, path)
         traj = simulate(
@@ -88,18 +108,6 @@ def track(
         counts = drive.counts.copy()
         system = drive.system
     else:
-        run = CompiledRun(
-            vehicle,
-            surface,
-            path,
-            controller,
-            duration_s,
-            dt_s,
-            s0,
-            model,
-            record_every,
-            **model_options,
-        )
         run.run()
         traj, counts, system = run.trajectory(), run.counts.copy(), run.system
     wall = time.perf_counter() - t_wall
@@ -198,10 +206,9 @@ class CompiledRun:
         self.window = self.path.window_segments(controller.window_m)
         self.counts = np.zeros(self.fa.n_in, dtype=np.int64)
 
-    def run(self) -> np.ndarray:
-        """Integrate the closed loop; returns the states (n_rec, 6) (also kept)."""
-        self.counts[:] = 0
-        run_compiled(
+    def _args(self) -> tuple:
+        """The arguments of :func:`run_compiled` for this run (its outputs included)."""
+        return (
             self.s0,
             self.params,
             float(self.dt_s),
@@ -219,6 +226,16 @@ class CompiledRun:
             self.stuck,
             self.counts,
         )
+
+    def ready(self) -> bool:
+        """True if :meth:`run` would not compile (the loop is compiled in this process or
+        in numba's on-disk cache for these argument types: :func:`run_compiled_ready`)."""
+        return run_compiled_ready(*self._args())
+
+    def run(self) -> np.ndarray:
+        """Integrate the closed loop; returns the states (n_rec, 6) (also kept)."""
+        self.counts[:] = 0
+        run_compiled(*self._args())
         return self.states
 
     def trajectory(self) -> Trajectory:

@@ -54,7 +54,8 @@ CONTROLLERS.register(
     ),
 )
 
-ENGINES = ("compiled", "simulate")
+#: How :func:`mecanum.tracking.track` integrates a closed loop (same results; see there).
+ENGINES = ("compiled", "simulate", "auto")
 HEADING_MODES = ("tangent", "fixed", "off")
 
 #: Yaw pattern (FL, FR, RL, RR): turns the vehicle left (docs/design.md 2, omega column of J).
