@@ -124,6 +124,8 @@ class Stop(precompile.Precompile):
         print([n for n in touched() if n.startswith("mecanum.dynamics.")])
         raise Reached
 
+    wait_for = lambda self, stage, timeout_s=precompile.WAIT_S: self.wait()  # noqa: E731
+
 started = []
 def start(group, *args):
     started.append(group)
@@ -258,3 +260,60 @@ def test_a_cache_check_that_fails_counts_as_not_compiled(monkeypatch):
 
     monkeypatch.setattr(L.run_compiled, "typeof_pyval", None)  # numba's internals changed
     assert L.run_compiled_ready(np.zeros(6)) is False
+
+
+_FAKE_CHILD = """
+import sys
+print("noise without a newline", end="", flush=True)
+print()
+print("mecanum-precompile: batch", flush=True)
+print("mecanum-precompile: dynamics", flush=True)
+line = sys.stdin.readline().strip()
+print("mecanum-precompile: got " + line, flush=True)
+"""
+
+
+def _piped(code: str) -> precompile.Precompile:
+    return precompile.Precompile(
+        subprocess.Popen(
+            [sys.executable, "-c", code],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            text=True,
+        )
+    )
+
+
+def test_the_run_and_its_dynamics_child_talk_through_pipes():
+    """The quick run waits for the child's stages in order (a stage already seen returns at
+    once), tells it when its tracking kernels are done, and a child that ends or hangs
+    before a stage is reported as such (the run then compiles for itself)."""
+    with _piped(_FAKE_CHILD) as bg:
+        assert bg.wait_for("batch") and bg.wait_for("dynamics") and bg.wait_for("batch")
+        bg.tell(precompile.TRACKING_DONE)
+        assert bg.wait_for("got " + precompile.TRACKING_DONE)
+        assert bg.wait() is True
+        assert bg.wait_for("never") is False  # ended without it
+        bg.tell("late")  # to an ended child: nothing happens
+    with _piped("import time; time.sleep(60)") as hanging:
+        assert hanging.wait_for("batch", timeout_s=0.3) is False
+        assert hanging.proc.poll() is not None  # ended, not left behind
+    assert precompile.Precompile().wait_for("batch") is False
+
+
+def test_the_dynamics_child_reports_its_stages_on_a_warm_cache():
+    """The real child on a cache that holds everything: both stages at once, and no wait
+    for the run's line (nothing to compile)."""
+    precompile.compile_dynamics_kernels()
+    precompile.compile_tracking_kernels(SCENARIO)
+    precompile.compile_closed_loop(SCENARIO)
+    proc = subprocess.run(
+        [sys.executable, "-m", "mecanum.studies.precompile", "dynamics", str(SCENARIO)],
+        capture_output=True,
+        text=True,
+        check=True,
+        stdin=subprocess.DEVNULL,
+        timeout=120,
+    )
+    lines = proc.stdout.split("\n")
+    assert lines[:2] == [f"mecanum-precompile: {s}" for s in precompile.STAGES], proc.stdout

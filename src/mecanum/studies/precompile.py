@@ -12,9 +12,17 @@ function of the child's family and then loads them from the cache:
 
 * the full run starts a "tracking" child and compiles the dynamics itself (its sections
   before Figs. 9-13 need them, and much more of them than the child compiles);
-* the quick run starts a "dynamics" child (the scalar kernel is most of a quick run's
-  compilation) and compiles the tracking kernels and draws the controller's figures itself
-  meanwhile, before its first section that simulates.
+* the quick run starts a "dynamics" child (:func:`dynamics_child`; the dynamics are most
+  of a quick run's compilation) and compiles the tracking kernels and draws the
+  controller's figures itself meanwhile. The child reports its stages on a pipe
+  (:data:`STAGES`, :meth:`Precompile.wait_for`): once the batch kernel is in the cache the
+  run compiles the validity pass itself while the child compiles the derived outputs (the
+  two stages have no function in common; measured on a cold cache, about 13 and 7 CPU-s
+  beside the batch kernel's 23 and the tracking kernels' 17), and it waits for the second
+  stage before its first section that simulates. Then, once the run has told it that its
+  tracking kernels are in the cache (:meth:`Precompile.tell`), the child compiles the
+  closed tracking loop (about 4 CPU-s), which the run's tracking sections take if it is
+  ready in time (engine "auto") and every later quick run does.
 
 Why the numbers cannot change, and what can go wrong:
 
@@ -28,7 +36,9 @@ Why the numbers cannot change, and what can go wrong:
   processes adding different signatures of one function at the same time can lose an index
   entry or share a data file name; hence the child compiles nothing of the other family
   (the tests check both children and the quick run's work before it waits), and the
-  parent compiles nothing of the child's family before waiting for it (or ending it);
+  parent compiles nothing of the child's family before waiting for it (or ending it), or
+  of the child's stage that runs meanwhile (the quick run's validity pass; the closed
+  loop, which calls both families, only after both are in the cache);
 * if the child fails, is slower than :data:`WAIT_S` or cannot start, the run compiles
   what it needs itself, as without it: the child only saves time;
 * no child when there is nothing to compile (every target cached: a warm run costs no
@@ -40,6 +50,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 #: The environment variable that turns the background compilation off ("0").
@@ -105,39 +116,130 @@ def dynamics_kernels() -> tuple:
 
 
 def compile_dynamics_kernels() -> None:
-    """Compile :func:`dynamics_kernels` by the calls the report's quick sections make (a
-    small batch of both no-slip models from rest with its derived signals, as the
-    roller-angle study and the errata; a run under a callable drive with its validity
-    check, as the tracking runs through simulate(); the right-hand side and the wheel terms
-    of the steady states), each on a tiny input: the public entry points marshal their
-    arguments (float64 C arrays, int64 and float scalars), so these are the same argument
-    types and the same cache entries (a test runs the report's calls after these and finds
-    nothing more to compile). Nothing outside :mod:`mecanum.dynamics` is compiled (a test
-    checks it)."""
-    import numpy as np
+    """Compile :func:`dynamics_kernels` by the calls the report's quick sections make: the
+    stages :func:`compile_batch_kernel`, :func:`compile_derived_kernels` (the child's) and
+    :func:`compile_validity_kernels` (the quick run's own, after the first). The public
+    entry points marshal their arguments (float64 C arrays, int64 and float scalars), so
+    these are the same argument types and the same cache entries (a test runs the report's
+    calls after these and finds nothing more to compile). Nothing outside
+    :mod:`mecanum.dynamics` is compiled (a test checks it)."""
+    compile_batch_kernel()
+    compile_derived_kernels()
+    compile_validity_kernels()
 
-    from ..dynamics import kernel as K
-    from ..simulate import prepare, simulate, simulate_batch
+
+def _paper_case():
     from ..surface import surface_preset
     from ..vehicle import paper_table_1
 
-    v, s = paper_table_1(), surface_preset("concrete")
-    batch = simulate_batch([v, v], s, np.full(4, 0.1), 0.002, 1e-3, model=["exact", "paper"])
-    for tr in batch.trajectories:  # is_stuck, schedule_values, the derived signals
+    return paper_table_1(), surface_preset("concrete")
+
+
+def compile_batch_kernel():
+    """The scalar batch kernel with its step, event and mode functions (a small batch of
+    both no-slip models from rest, as the roller-angle study and the errata run); returns
+    the batch. Every other dynamics stage calls functions of this one, so it goes first."""
+    import numpy as np
+
+    from ..simulate import simulate_batch
+
+    v, s = _paper_case()
+    return simulate_batch([v, v], s, np.full(4, 0.1), 0.002, 1e-3, model=["exact", "paper"])
+
+
+def compile_derived_kernels() -> None:
+    """The derived outputs and contact forces of a batch run (the initial-stuck test, the
+    torque schedule, outputs_block, the contact pass), and the right-hand side and the wheel
+    terms of the steady states (the calls of studies.efficiency, made here directly:
+    importing that module would import pandas, 0.5 s of a child's start). After
+    :func:`compile_batch_kernel`; shares no function it compiles with
+    :func:`compile_validity_kernels` (measured on a cold cache: the validity pass adds only
+    contact._extent_pass and _extent_block to what the batch kernel compiled)."""
+    import numpy as np
+
+    from ..dynamics import kernel as K
+    from ..simulate import prepare
+
+    v, s = _paper_case()
+    for tr in compile_batch_kernel().trajectories:  # is_stuck, schedule_values, outputs
         tr.motor_power  # noqa: B018 - the access computes the derived signals
-    simulate(v, s, lambda t, x: np.full(4, 0.1), 0.002, 1e-3)  # the validity pass
-    # the steady-state calls of studies.efficiency (_accel, steady_torques), made here
-    # directly: importing that module would import pandas (0.5 s of this child's start)
     p = prepare(v, s, "exact", 1e-3)[1]
     K.deriv(np.zeros(6), np.full(4, 0.1), p, np.empty(6))
     K.wheel_terms(np.zeros(6), np.zeros(4), p, np.empty(4), np.empty(4))
+
+
+def compile_validity_kernels() -> None:
+    """The validity pass of a run under a callable drive (its adhesion extent), as the
+    tracking runs through simulate() and the roller-angle study's summary; after
+    :func:`compile_batch_kernel` (its callees)."""
+    import numpy as np
+
+    from ..simulate import simulate
+
+    v, s = _paper_case()
+    simulate(v, s, lambda t, x: np.full(4, 0.1), 0.002, 1e-3)
+
+
+def compile_closed_loop(scenario: str | Path) -> None:
+    """The compiled tracking loop (:func:`mecanum.tracking.loop.run_compiled`, with its RK4
+    step) by a short run of the tracking scenario ``scenario``, the argument types of the
+    report's runs; after both families (it calls the tracking law and the dynamics step,
+    loading them from the cache)."""
+    from ..tracking import load_tracking_scenario, run_tracking
+
+    sc = load_tracking_scenario(scenario).model_copy(update={"duration_s": 0.02})
+    run_tracking(sc, controller="pid", engine="compiled")
+
+
+#: The stages the quick run's child reports (one line each on its stdout, in this order):
+#: the batch kernel is in the cache (the run may compile the validity pass), then every
+#: dynamics kernel of the child (the run may simulate).
+STAGES = ("batch", "dynamics")
+#: The line the run writes to the child's stdin once the tracking kernels are in the cache.
+TRACKING_DONE = "tracking"
+
+
+def dynamics_child(scenario: str | Path | None = None) -> None:
+    """The quick run's child: :func:`compile_batch_kernel` and
+    :func:`compile_derived_kernels`, reporting :data:`STAGES` on stdout as each is done
+    (the run compiles the validity pass meanwhile); then, if a tracking ``scenario`` is
+    given, wait for the run's :data:`TRACKING_DONE` line on stdin (its tracking kernels
+    are in the cache: no function is compiled by both processes) and compile the closed
+    loop (:func:`compile_closed_loop`), which a later quick run's tracking then uses
+    (engine "auto"). End of stdin without the line (the run ended or failed): no loop."""
+    out = os.fdopen(os.dup(1), "w")  # the stage lines; anything else printed is dropped
+    os.dup2(os.open(os.devnull, os.O_WRONLY), 1)
+
+    def report(stage: str) -> None:
+        print(f"{_PREFIX}{stage}", file=out, flush=True)
+
+    if _needed("dynamics"):
+        compile_batch_kernel()
+        report(STAGES[0])
+        compile_derived_kernels()
+    else:
+        report(STAGES[0])
+    report(STAGES[1])
+    if scenario is not None and _is_cold_loop():
+        if sys.stdin.readline().strip() == TRACKING_DONE:
+            compile_closed_loop(scenario)
+
+
+_PREFIX = "mecanum-precompile: "
+
+
+def _is_cold_loop() -> bool:
+    from ..dynamics.integrate import _is_cold
+    from ..tracking.loop import run_compiled
+
+    return _is_cold(run_compiled)
 
 
 #: Groups of work a child can be asked for: name -> (dispatchers it compiles, how (called
 #: with the group's arguments)).
 GROUPS = {
     "tracking": (tracking_kernels, compile_tracking_kernels),
-    "dynamics": (dynamics_kernels, compile_dynamics_kernels),
+    "dynamics": (dynamics_kernels, dynamics_child),
 }
 
 
@@ -148,6 +250,7 @@ class Precompile:
 
     def __init__(self, proc: subprocess.Popen | None = None):
         self.proc = proc
+        self.stages: set[str] = set()
 
     def wait(self, timeout_s: float = WAIT_S) -> bool:
         """Wait until the child has finished (True if it ran and succeeded); a child still
@@ -160,6 +263,42 @@ class Precompile:
             self.close()
             return False
 
+    def wait_for(self, stage: str, timeout_s: float = WAIT_S) -> bool:
+        """Wait until the child reports ``stage`` (:data:`STAGES`; True) or ends without it
+        (False); a child still running after ``timeout_s`` is ended (False). A child
+        started without a pipe (the "tracking" group) reports nothing: this is
+        :meth:`wait`."""
+        if self.proc is None:
+            return False
+        if self.proc.stdout is None:
+            return self.wait(timeout_s)
+        if stage in self.stages:
+            return True
+        timer = threading.Timer(timeout_s, self.close)  # ending it ends the read below
+        timer.start()
+        try:
+            for line in self.proc.stdout:  # until the child ends (end of file)
+                if line.startswith(_PREFIX):
+                    self.stages.add(line[len(_PREFIX) :].strip())
+                if stage in self.stages:
+                    return True
+            return False
+        except (OSError, ValueError):  # the pipe closed under the read
+            return False
+        finally:
+            timer.cancel()
+            timer.join()  # a child it ended is reaped before this returns
+
+    def tell(self, line: str) -> None:
+        """Write ``line`` to the child's stdin (nothing if it has none or has ended)."""
+        if self.proc is None or self.proc.stdin is None:
+            return
+        try:
+            self.proc.stdin.write(line + "\n")
+            self.proc.stdin.flush()
+        except (OSError, ValueError):  # the child ended: it needs nothing more
+            pass
+
     def close(self) -> None:
         """End the child if it still runs."""
         if self.proc is not None and self.proc.poll() is None:
@@ -171,36 +310,48 @@ class Precompile:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+        for f in (self.proc.stdin, self.proc.stdout) if self.proc is not None else ():
+            if f is not None:
+                try:
+                    f.close()
+                except OSError:
+                    pass
 
 
-def _needed(group: str) -> bool:
+def _needed(group: str, *args: str | Path) -> bool:
     """True if some target of ``group`` has a cold cache (nothing compiled in this process,
-    no valid cache index on disk), judged as the dynamics' compile notice judges it."""
+    no valid cache index on disk), judged as the dynamics' compile notice judges it; for
+    "dynamics" with a tracking scenario the closed loop counts too."""
     from ..dynamics.integrate import _is_cold
 
-    return any(_is_cold(d) for d in GROUPS[group][0]())
+    cold = any(_is_cold(d) for d in GROUPS[group][0]())
+    return cold or (group == "dynamics" and bool(args) and _is_cold_loop())
 
 
 def start(group: str, *args: str | Path) -> Precompile:
     """Start a child compiling ``group`` (with the arguments ``args``: the tracking scenario
-    file for "tracking", none for "dynamics"); without one (``proc`` None) if there is
-    nothing to gain (see the module docstring) or it cannot start."""
+    file for "tracking"; for "dynamics" optionally, then the child also compiles the closed
+    loop, :func:`dynamics_child`); without one (``proc`` None) if there is nothing to gain
+    (see the module docstring) or it cannot start. A "dynamics" child talks through pipes
+    (:meth:`Precompile.wait_for`, :meth:`Precompile.tell`)."""
     if os.environ.get(ENV_SWITCH, "1") == "0":
         return Precompile()
     try:
         from numba.core import config
 
-        if config.DISABLE_JIT or not _needed(group):
+        if config.DISABLE_JIT or not _needed(group, *args):
             return Precompile()
         env = dict(os.environ)
         root = str(Path(__file__).resolve().parents[2])  # the directory holding mecanum/
         env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
+        piped = group == "dynamics"
         proc = subprocess.Popen(
             [sys.executable, "-m", "mecanum.studies.precompile", group, *map(str, args)],
             env=env,
-            stdin=subprocess.DEVNULL,
-            stdout=subprocess.DEVNULL,
+            stdin=subprocess.PIPE if piped else subprocess.DEVNULL,
+            stdout=subprocess.PIPE if piped else subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
+            text=True,
         )
     except Exception:  # noqa: BLE001 - only a speed-up: the run goes on without it
         return Precompile()

@@ -268,8 +268,9 @@ QUICK = Setting(
 
 def progress_steps(quick: bool = False) -> int:
     """How many steps :func:`reproduce` reports to ``progress`` before "report" (the
-    sections, and in quick mode the controller step before the first simulation)."""
-    return 10 + ((QUICK if quick else FULL).background == "dynamics")
+    sections, and in quick mode the controller and the dynamics steps before the first
+    simulation)."""
+    return 10 + 2 * ((QUICK if quick else FULL).background == "dynamics")
 
 
 def _tracking_scenario(toml: Path, setting: Setting) -> Any:
@@ -310,8 +311,8 @@ def reproduce(
     # (precompile, Setting.background; the results do not depend on it), started before
     # the imports below: a cold quick run waits for this child
     tracking_toml = data_file("track_sinusoid.toml")
-    bg_args = (tracking_toml,) if setting.background == "tracking" else ()
-    background = precompile.start(setting.background, *bg_args)
+    # (the "dynamics" child also compiles the closed loop, later, for the next quick run)
+    background = precompile.start(setting.background, tracking_toml)
     try:
         from .. import __version__
         from ..identify import identify, load_trials
@@ -490,15 +491,21 @@ def reproduce(
             )
 
         # ---- the controller first while the dynamics compile in the background ----------
-        # (no function of mecanum.dynamics before the wait: a test checks it)
+        # (no function of mecanum.dynamics before the first wait: a test checks it)
         if setting.background == "dynamics":
             with timed("Figs. 9-12: controller kernels and figures"):
                 precompile.compile_tracking_kernels(tracking_toml)
+                background.tell(precompile.TRACKING_DONE)  # the child may compile the loop
                 if not setting.all_figures:
                     _controller_figures(
                         _tracking_scenario(tracking_toml, setting), stage / "tracking"
                     )
-            background.wait()  # the dynamics kernels are in the cache now (or it was ended)
+            with timed("Dynamics kernels (validity pass; waits for the second process)"):
+                # the child compiles the batch kernel first, then the derived outputs while
+                # this process compiles the validity pass (no function in common)
+                background.wait_for("batch")
+                precompile.compile_validity_kernels()
+                background.wait_for("dynamics")  # (or it was ended: compiled here, then)
 
         # ---- Figs. 5-7 -------------------------------------------------------------------
         with timed("Figs. 5-7: roller-angle study"):
@@ -555,7 +562,8 @@ def reproduce(
 
         # ---- Figs. 9-13: controller and tracking -----------------------------------------
         with timed("Figs. 9-13: fuzzy controller and tracking"):
-            background.wait()  # its kernels are in the cache now (or it was ended; or done)
+            if setting.background == "tracking":
+                background.wait()  # its kernels are in the cache now (or it was ended; or done)
             sc = _tracking_scenario(tracking_toml, setting)
             fuzzy = run_tracking(sc, controller="fuzzy", engine=setting.tracking_engine)
             pid = run_tracking(sc, controller="pid", engine=setting.tracking_engine)
