@@ -691,6 +691,12 @@ def reproduce(
             "in the paper's order."
         )
         headline.table(pd.DataFrame(headline_rows), "Paper against ours", "headline-table")
+        if setting.background == "dynamics" and background.proc is not None:
+            # a quick child still compiling the closed loop for the next quick run: let it
+            # finish (ending it would leave the next run to start it again, on simulate())
+            t_end = time.perf_counter()
+            background.wait()
+            result.timings_s["waiting for the second process"] = time.perf_counter() - t_end
         result.timings_s["total"] = time.perf_counter() - t_all
         about = rep.section("About this run", "about")
         meta = pd.DataFrame(
