@@ -302,7 +302,7 @@ def test_the_run_and_its_dynamics_child_talk_through_pipes():
 
 
 def test_the_dynamics_child_reports_its_stages_on_a_warm_cache():
-    """The real child on a cache that holds everything: both stages at once, and no wait
+    """The real child on a cache that holds everything: its stage at once, and no wait
     for the run's line (nothing to compile)."""
     precompile.compile_dynamics_kernels()
     precompile.compile_tracking_kernels(SCENARIO)
@@ -316,4 +316,6 @@ def test_the_dynamics_child_reports_its_stages_on_a_warm_cache():
         timeout=120,
     )
     lines = proc.stdout.split("\n")
-    assert lines[:2] == [f"mecanum-precompile: {s}" for s in precompile.STAGES], proc.stdout
+    assert lines[: len(precompile.STAGES)] == [
+        f"mecanum-precompile: {s}" for s in precompile.STAGES
+    ]

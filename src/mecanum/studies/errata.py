@@ -38,6 +38,7 @@ from ..plots import save
 from ..plots.study import lines, paths
 from ..simulate import simulate, simulate_batch, time_to_fraction
 from ..surface import Surface, surface_preset
+from ..validity import warn_validity
 from ..vehicle import G_STANDARD, Vehicle, paper_table_1
 from .roller_angle import (
     PAPER_TORQUE_NM,
@@ -664,7 +665,15 @@ def erratum_7(
             ("printed, literal -4Mc", "paper", {"resistance": "literal"}),
             *((name, name, {}) for name in extra_models),
         ):
-            tr = simulate(v, surface, m, duration_s, dt_s, model=model, record_every=10, **opts)
+            tr = simulate(
+                v, surface, m, duration_s, dt_s, model=model, record_every=10,
+                check_validity=False, **opts,
+            )  # fmt: skip
+            # simulate()'s validity warnings from the derived signals (the same numbers,
+            # bitwise, as its adhesion-extent pass, a kernel of its own that a quick report
+            # then need not compile: about 13 CPU-s; 2,501 samples per run here)
+            tr.adhesion_use  # noqa: B018 - the access computes the derived signals
+            warn_validity(tr.validity(adhesion=False))
             t = tr.t
             rows.append(
                 {

@@ -14,15 +14,13 @@ function of the child's family and then loads them from the cache:
   before Figs. 9-13 need them, and much more of them than the child compiles);
 * the quick run starts a "dynamics" child (:func:`dynamics_child`; the dynamics are most
   of a quick run's compilation) and compiles the tracking kernels and draws the
-  controller's figures itself meanwhile. The child reports its stages on a pipe
-  (:data:`STAGES`, :meth:`Precompile.wait_for`): once the batch kernel is in the cache the
-  run compiles the validity pass itself while the child compiles the derived outputs (the
-  two stages have no function in common; measured on a cold cache, about 13 and 7 CPU-s
-  beside the batch kernel's 23 and the tracking kernels' 17), and it waits for the second
-  stage before its first section that simulates. Then, once the run has told it that its
-  tracking kernels are in the cache (:meth:`Precompile.tell`), the child compiles the
-  closed tracking loop (about 4 CPU-s), which the run's tracking sections take if it is
-  ready in time (engine "auto") and every later quick run does.
+  controller's figures itself meanwhile. The child reports on a pipe when the batch kernel
+  is in the cache (:data:`STAGES`, :meth:`Precompile.wait_for`); the run then compiles the
+  derived outputs itself while the child, once the run has told it that its tracking
+  kernels are in the cache (:meth:`Precompile.tell`), compiles the closed tracking loop,
+  which the run's tracking sections take if it is ready in time and every later quick run
+  does (engine "auto"). Measured on a cold cache (CPU time): the tracking kernels 17 s, the
+  batch kernel 22-25 s, the derived outputs 7 s, the closed loop 4 s.
 
 Why the numbers cannot change, and what can go wrong:
 
@@ -37,8 +35,8 @@ Why the numbers cannot change, and what can go wrong:
   entry or share a data file name; hence the child compiles nothing of the other family
   (the tests check both children and the quick run's work before it waits), and the
   parent compiles nothing of the child's family before waiting for it (or ending it), or
-  of the child's stage that runs meanwhile (the quick run's validity pass; the closed
-  loop, which calls both families, only after both are in the cache);
+  of the child's stage that runs meanwhile (the quick run's derived outputs against the
+  closed loop, which calls both families and starts only after both are in the cache);
 * if the child fails, is slower than :data:`WAIT_S` or cannot start, the run compiles
   what it needs itself, as without it: the child only saves time;
 * no child when there is nothing to compile (every target cached: a warm run costs no
@@ -98,7 +96,9 @@ def dynamics_kernels() -> tuple:
     """The compiled functions of :mod:`mecanum.dynamics` that a quick report calls (their
     top-level entries; their callees come with them): the scalar batch kernel, the
     initial-stuck test, the torque schedule, the right-hand side and the wheel terms of the
-    steady states, the derived outputs and contact forces, the validity pass."""
+    steady states, the derived outputs and contact forces. Not the adhesion-extent pass of
+    simulate()'s validity check: the report's runs check their validity from the derived
+    signals they compute anyway (the same numbers)."""
     from ..dynamics import contact
     from ..dynamics import kernel as K
 
@@ -111,21 +111,19 @@ def dynamics_kernels() -> tuple:
         K.outputs_block,
         contact._outputs,
         contact._contact_pass,
-        contact._extent_pass,
     )
 
 
 def compile_dynamics_kernels() -> None:
     """Compile :func:`dynamics_kernels` by the calls the report's quick sections make: the
-    stages :func:`compile_batch_kernel`, :func:`compile_derived_kernels` (the child's) and
-    :func:`compile_validity_kernels` (the quick run's own, after the first). The public
-    entry points marshal their arguments (float64 C arrays, int64 and float scalars), so
-    these are the same argument types and the same cache entries (a test runs the report's
-    calls after these and finds nothing more to compile). Nothing outside
-    :mod:`mecanum.dynamics` is compiled (a test checks it)."""
+    stages :func:`compile_batch_kernel` (the child's) and :func:`compile_derived_kernels`
+    (the quick run's own, after the first). The public entry points marshal their
+    arguments (float64 C arrays, int64 and float scalars), so these are the same argument
+    types and the same cache entries (a test runs the report's calls after these and finds
+    nothing more to compile). Nothing outside :mod:`mecanum.dynamics` is compiled (a test
+    checks it)."""
     compile_batch_kernel()
     compile_derived_kernels()
-    compile_validity_kernels()
 
 
 def _paper_case():
@@ -149,12 +147,11 @@ def compile_batch_kernel():
 
 def compile_derived_kernels() -> None:
     """The derived outputs and contact forces of a batch run (the initial-stuck test, the
-    torque schedule, outputs_block, the contact pass), and the right-hand side and the wheel
-    terms of the steady states (the calls of studies.efficiency, made here directly:
-    importing that module would import pandas, 0.5 s of a child's start). After
-    :func:`compile_batch_kernel`; shares no function it compiles with
-    :func:`compile_validity_kernels` (measured on a cold cache: the validity pass adds only
-    contact._extent_pass and _extent_block to what the batch kernel compiled)."""
+    torque schedule, outputs_block, the contact pass), then the right-hand side and the
+    wheel terms of the steady states (the calls of studies.efficiency, made here directly:
+    importing that module would import pandas, 0.5 s of a child's start; after the derived
+    outputs, whose mode_of they call). After :func:`compile_batch_kernel`; measured on a
+    cold cache, it compiles none of the functions :func:`compile_closed_loop` compiles."""
     import numpy as np
 
     from ..dynamics import kernel as K
@@ -168,58 +165,43 @@ def compile_derived_kernels() -> None:
     K.wheel_terms(np.zeros(6), np.zeros(4), p, np.empty(4), np.empty(4))
 
 
-def compile_validity_kernels() -> None:
-    """The validity pass of a run under a callable drive (its adhesion extent), as the
-    tracking runs through simulate() and the roller-angle study's summary; after
-    :func:`compile_batch_kernel` (its callees)."""
-    import numpy as np
-
-    from ..simulate import simulate
-
-    v, s = _paper_case()
-    simulate(v, s, lambda t, x: np.full(4, 0.1), 0.002, 1e-3)
-
-
 def compile_closed_loop(scenario: str | Path) -> None:
     """The compiled tracking loop (:func:`mecanum.tracking.loop.run_compiled`, with its RK4
-    step) by a short run of the tracking scenario ``scenario``, the argument types of the
-    report's runs; after both families (it calls the tracking law and the dynamics step,
-    loading them from the cache)."""
-    from ..tracking import load_tracking_scenario, run_tracking
+    step) by a short run of the tracking scenario ``scenario`` with the argument types of
+    the report's runs: the loop only (no metrics: their derived signals are the quick run's
+    own stage meanwhile); after both families (it calls the tracking law and the dynamics
+    step, loading them from the cache)."""
+    from ..tracking import CompiledRun, load_tracking_scenario
 
-    sc = load_tracking_scenario(scenario).model_copy(update={"duration_s": 0.02})
-    run_tracking(sc, controller="pid", engine="compiled")
+    sc = load_tracking_scenario(scenario)
+    path = sc.build_reference()
+    CompiledRun(
+        sc.build_vehicle(), sc.build_surface(), path, sc.build_controller("pid"), 0.02,
+        sc.dt_s, sc.tracking_initial_state(path), sc.model, sc.record_every,
+        **sc.model_options(),
+    ).run()  # fmt: skip
 
 
-#: The stages the quick run's child reports (one line each on its stdout, in this order):
-#: the batch kernel is in the cache (the run may compile the validity pass), then every
-#: dynamics kernel of the child (the run may simulate).
-STAGES = ("batch", "dynamics")
+#: The stage the quick run's child reports (one line on its stdout): the batch kernel is in
+#: the cache (the run may compile the derived outputs, and simulate).
+STAGES = ("batch",)
 #: The line the run writes to the child's stdin once the tracking kernels are in the cache.
 TRACKING_DONE = "tracking"
 
 
 def dynamics_child(scenario: str | Path | None = None) -> None:
-    """The quick run's child: :func:`compile_batch_kernel` and
-    :func:`compile_derived_kernels`, reporting :data:`STAGES` on stdout as each is done
-    (the run compiles the validity pass meanwhile); then, if a tracking ``scenario`` is
-    given, wait for the run's :data:`TRACKING_DONE` line on stdin (its tracking kernels
-    are in the cache: no function is compiled by both processes) and compile the closed
-    loop (:func:`compile_closed_loop`), which a later quick run's tracking then uses
-    (engine "auto"). End of stdin without the line (the run ended or failed): no loop."""
+    """The quick run's child: :func:`compile_batch_kernel`, reporting :data:`STAGES` on
+    stdout when done (the run then compiles the derived outputs); then, if a tracking
+    ``scenario`` is given, wait for the run's :data:`TRACKING_DONE` line on stdin (its
+    tracking kernels are in the cache: no function is compiled by both processes) and
+    compile the closed loop (:func:`compile_closed_loop`), which the run's tracking takes if
+    it is ready in time and every later quick run does (engine "auto"). End of stdin
+    without the line (the run ended or failed): no loop."""
     out = os.fdopen(os.dup(1), "w")  # the stage lines; anything else printed is dropped
     os.dup2(os.open(os.devnull, os.O_WRONLY), 1)
-
-    def report(stage: str) -> None:
-        print(f"{_PREFIX}{stage}", file=out, flush=True)
-
     if _needed("dynamics"):
         compile_batch_kernel()
-        report(STAGES[0])
-        compile_derived_kernels()
-    else:
-        report(STAGES[0])
-    report(STAGES[1])
+    print(f"{_PREFIX}{STAGES[0]}", file=out, flush=True)
     if scenario is not None and _is_cold_loop():
         if sys.stdin.readline().strip() == TRACKING_DONE:
             compile_closed_loop(scenario)

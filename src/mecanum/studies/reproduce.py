@@ -500,12 +500,11 @@ def reproduce(
                     _controller_figures(
                         _tracking_scenario(tracking_toml, setting), stage / "tracking"
                     )
-            with timed("Dynamics kernels (validity pass; waits for the second process)"):
-                # the child compiles the batch kernel first, then the derived outputs while
-                # this process compiles the validity pass (no function in common)
-                background.wait_for("batch")
-                precompile.compile_validity_kernels()
-                background.wait_for("dynamics")  # (or it was ended: compiled here, then)
+            with timed("Dynamics kernels (derived outputs; waits for the second process)"):
+                # the child compiles the batch kernel, then (for the next quick run) the
+                # closed loop while this process compiles the derived outputs
+                background.wait_for("batch")  # (or it was ended: compiled here, then)
+                precompile.compile_derived_kernels()
 
         # ---- Figs. 5-7 -------------------------------------------------------------------
         with timed("Figs. 5-7: roller-angle study"):

@@ -19,6 +19,7 @@ from ..control.paper_controller import PaperControllerDesign
 from ..errors import UserInputError
 from ..simulate import Trajectory, build_trajectory, prepare, simulate, validate_run
 from ..surface import Surface
+from ..validity import warn_validity
 from ..vehicle import Vehicle
 from .drive import TrackingDrive
 from .loop import run_compiled, run_compiled_ready
@@ -103,6 +104,7 @@ def track(
             initial=s0,
             control_period_s=period,
             record_every=record_every,
+            check_validity=False,  # below, from the derived signals the metrics compute
             **model_options,
         )
         counts = drive.counts.copy()
@@ -113,6 +115,12 @@ def track(
     wall = time.perf_counter() - t_wall
     err = _errors_along(traj, path, controller.window_m)
     metrics = tracking_metrics(traj, path, controller, err)
+    if engine == "simulate":
+        # simulate()'s validity warnings, checked after the metrics have computed the
+        # derived signals: the same numbers (bitwise) as the adhesion-extent pass that
+        # simulate() would run, a compiled kernel of its own (about 13 CPU-s to compile)
+        # that a quick report then needs nowhere
+        warn_validity(traj.validity(adhesion=False), stacklevel=2)
     clip = (
         {n: int(c) for n, c in zip(system.input_names, counts)}
         if controller.kind == "fuzzy"
