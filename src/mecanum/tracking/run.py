@@ -32,7 +32,7 @@ from .metrics import (
     tracking_metrics,
 )
 from .schema import TrackingScenario, load_tracking_scenario
-from .spec import CONTROLLERS, ENGINES, TrackingController
+from .spec import AUTO_ENGINE, CONTROLLERS, ENGINES, TrackingController
 
 
 def track(
@@ -65,8 +65,8 @@ def track(
             first compilation); the result's ``engine`` says which one ran.
         record_every: keep every k-th step.
     """
-    if engine not in ENGINES:
-        raise UserInputError("engine", engine, f"one of {ENGINES}")
+    if engine not in (*ENGINES, AUTO_ENGINE):
+        raise UserInputError("engine", engine, f"one of {(*ENGINES, AUTO_ENGINE)}")
     if initial is None:
         x0, y0, p0 = path.start_pose()
         initial = (x0, y0, p0, 0.0, 0.0, 0.0)
@@ -90,7 +90,7 @@ def track(
             record_every,
             **model_options,
         )
-        if engine == "auto":
+        if engine == AUTO_ENGINE:
             engine = "compiled" if run.ready() else "simulate"
     if engine == "simulate":
         drive = TrackingDrive(controller, path)

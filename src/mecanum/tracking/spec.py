@@ -54,8 +54,11 @@ CONTROLLERS.register(
     ),
 )
 
-#: How :func:`mecanum.tracking.track` integrates a closed loop (same results; see there).
-ENGINES = ("compiled", "simulate", "auto")
+#: How :func:`mecanum.tracking.track` integrates a closed loop (same results; see there),
+#: as the command line offers them; ``track`` also takes :data:`AUTO_ENGINE`.
+ENGINES = ("compiled", "simulate")
+#: ``track(engine=...)``: whichever of :data:`ENGINES` compiles nothing new (see there).
+AUTO_ENGINE = "auto"
 HEADING_MODES = ("tangent", "fixed", "off")
 
 #: Yaw pattern (FL, FR, RL, RR): turns the vehicle left (docs/design.md 2, omega column of J).
