@@ -21,8 +21,8 @@ def register(app: typer.Typer) -> None:
                 help="Quick look: 3 roller angles on concrete, a 10 s tracking run, only the "
                 "paper's figures, no wheel-slip or MuJoCo section (measured on 2 cores: about "
                 "a third of the full run's time warm; cold, when both pay the one-time "
-                "compilation, 0.45 on a quiet machine to 0.9 on a busy one: compiling the "
-                "dynamics kernels, which every section needs, bounds it)."
+                "compilation, about 0.4-0.5: compiling the dynamics and controller kernels, "
+                "which every section needs, bounds it)."
             ),
         ] = False,
         workers: Annotated[
