@@ -5,7 +5,7 @@ With a cold cache most of a reproduce run is numba compiling, one function after
 other on one core. Two families share no compiled function: the controller and tracking
 kernels of Figs. 9-13 (:data:`GROUPS` "tracking": the fuzzy inference, the tracking law,
 the path projection) and the dynamics kernels (group "dynamics": the scalar exact/printed
-kernel, its derived outputs, the validity pass). A child process (``python -m
+kernel, its derived outputs, the steady-state terms). A child process (``python -m
 mecanum.studies.precompile GROUP [ARG ...]``) compiles one family while the run compiles
 the other; the run waits for it (:meth:`Precompile.wait`) before its first call of a
 function of the child's family and then loads them from the cache:
