@@ -5,16 +5,22 @@ With a cold cache most of a reproduce run is numba compiling, one function after
 other on one core. Two families share no compiled function: the controller and tracking
 kernels of Figs. 9-13 (:data:`GROUPS` "tracking": the fuzzy inference, the tracking law,
 the path projection) and the dynamics kernels (group "dynamics": the scalar exact/printed
-kernel, its derived outputs, the validity pass). A child process (``python -m
+kernel, its derived outputs, the steady-state terms). A child process (``python -m
 mecanum.studies.precompile GROUP [ARG ...]``) compiles one family while the run compiles
 the other; the run waits for it (:meth:`Precompile.wait`) before its first call of a
 function of the child's family and then loads them from the cache:
 
 * the full run starts a "tracking" child and compiles the dynamics itself (its sections
   before Figs. 9-13 need them, and much more of them than the child compiles);
-* the quick run starts a "dynamics" child (the scalar kernel is most of a quick run's
-  compilation) and compiles the tracking kernels and draws the controller's figures itself
-  meanwhile, before its first section that simulates.
+* the quick run starts a "dynamics" child (:func:`dynamics_child`; the dynamics are most
+  of a quick run's compilation) and compiles the tracking kernels and draws the
+  controller's figures itself meanwhile. The child reports on a pipe when the batch kernel
+  is in the cache (:data:`STAGES`, :meth:`Precompile.wait_for`); the run then compiles the
+  derived outputs itself while the child, once the run has told it that its tracking
+  kernels are in the cache (:meth:`Precompile.tell`), compiles the closed tracking loop,
+  which the run's tracking sections take if it is ready in time and every later quick run
+  does (engine "auto"). Measured on a cold cache (CPU time): the tracking kernels 17 s, the
+  batch kernel 22-25 s, the derived outputs 7 s, the closed loop 4 s.
 
 Why the numbers cannot change, and what can go wrong:
 
@@ -28,7 +34,9 @@ Why the numbers cannot change, and what can go wrong:
   processes adding different signatures of one function at the same time can lose an index
   entry or share a data file name; hence the child compiles nothing of the other family
   (the tests check both children and the quick run's work before it waits), and the
-  parent compiles nothing of the child's family before waiting for it (or ending it);
+  parent compiles nothing of the child's family before waiting for it (or ending it), or
+  of the child's stage that runs meanwhile (the quick run's derived outputs against the
+  closed loop, which calls both families and starts only after both are in the cache);
 * if the child fails, is slower than :data:`WAIT_S` or cannot start, the run compiles
   what it needs itself, as without it: the child only saves time;
 * no child when there is nothing to compile (every target cached: a warm run costs no
@@ -40,6 +48,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 #: The environment variable that turns the background compilation off ("0").
@@ -87,7 +96,9 @@ def dynamics_kernels() -> tuple:
     """The compiled functions of :mod:`mecanum.dynamics` that a quick report calls (their
     top-level entries; their callees come with them): the scalar batch kernel, the
     initial-stuck test, the torque schedule, the right-hand side and the wheel terms of the
-    steady states, the derived outputs and contact forces, the validity pass."""
+    steady states, the derived outputs and contact forces. Not the adhesion-extent pass of
+    simulate()'s validity check: the report's runs check their validity from the derived
+    signals they compute anyway (the same numbers)."""
     from ..dynamics import contact
     from ..dynamics import kernel as K
 
@@ -100,44 +111,117 @@ def dynamics_kernels() -> tuple:
         K.outputs_block,
         contact._outputs,
         contact._contact_pass,
-        contact._extent_pass,
     )
 
 
 def compile_dynamics_kernels() -> None:
-    """Compile :func:`dynamics_kernels` by the calls the report's quick sections make (a
-    small batch of both no-slip models from rest with its derived signals, as the
-    roller-angle study and the errata; a run under a callable drive with its validity
-    check, as the tracking runs through simulate(); the right-hand side and the wheel terms
-    of the steady states), each on a tiny input: the public entry points marshal their
+    """Compile :func:`dynamics_kernels` by the calls the report's quick sections make: the
+    stages :func:`compile_batch_kernel` (the child's) and :func:`compile_derived_kernels`
+    (the quick run's own, after the first). The public entry points marshal their
     arguments (float64 C arrays, int64 and float scalars), so these are the same argument
     types and the same cache entries (a test runs the report's calls after these and finds
     nothing more to compile). Nothing outside :mod:`mecanum.dynamics` is compiled (a test
     checks it)."""
-    import numpy as np
+    compile_batch_kernel()
+    compile_derived_kernels()
 
-    from ..dynamics import kernel as K
-    from ..simulate import prepare, simulate, simulate_batch
+
+def _paper_case():
     from ..surface import surface_preset
     from ..vehicle import paper_table_1
 
-    v, s = paper_table_1(), surface_preset("concrete")
-    batch = simulate_batch([v, v], s, np.full(4, 0.1), 0.002, 1e-3, model=["exact", "paper"])
-    for tr in batch.trajectories:  # is_stuck, schedule_values, the derived signals
+    return paper_table_1(), surface_preset("concrete")
+
+
+def compile_batch_kernel():
+    """The scalar batch kernel with its step, event and mode functions (a small batch of
+    both no-slip models from rest, as the roller-angle study and the errata run); returns
+    the batch. Every other dynamics stage calls functions of this one, so it goes first."""
+    import numpy as np
+
+    from ..simulate import simulate_batch
+
+    v, s = _paper_case()
+    return simulate_batch([v, v], s, np.full(4, 0.1), 0.002, 1e-3, model=["exact", "paper"])
+
+
+def compile_derived_kernels() -> None:
+    """The derived outputs and contact forces of a batch run (the initial-stuck test, the
+    torque schedule, outputs_block, the contact pass), then the right-hand side and the
+    wheel terms of the steady states (the calls of studies.efficiency, made here directly:
+    importing that module would import pandas, 0.5 s of a child's start; after the derived
+    outputs, whose mode_of they call). After :func:`compile_batch_kernel`; measured on a
+    cold cache, it compiles none of the functions :func:`compile_closed_loop` compiles."""
+    import numpy as np
+
+    from ..dynamics import kernel as K
+    from ..simulate import prepare
+
+    v, s = _paper_case()
+    for tr in compile_batch_kernel().trajectories:  # is_stuck, schedule_values, outputs
         tr.motor_power  # noqa: B018 - the access computes the derived signals
-    simulate(v, s, lambda t, x: np.full(4, 0.1), 0.002, 1e-3)  # the validity pass
-    # the steady-state calls of studies.efficiency (_accel, steady_torques), made here
-    # directly: importing that module would import pandas (0.5 s of this child's start)
     p = prepare(v, s, "exact", 1e-3)[1]
     K.deriv(np.zeros(6), np.full(4, 0.1), p, np.empty(6))
     K.wheel_terms(np.zeros(6), np.zeros(4), p, np.empty(4), np.empty(4))
+
+
+def compile_closed_loop(scenario: str | Path) -> None:
+    """The compiled tracking loop (:func:`mecanum.tracking.loop.run_compiled`, with its RK4
+    step) by a short run of the tracking scenario ``scenario`` with the argument types of
+    the report's runs: the loop only (no metrics: their derived signals are the quick run's
+    own stage meanwhile); after both families (it calls the tracking law and the dynamics
+    step, loading them from the cache)."""
+    from ..tracking import CompiledRun, load_tracking_scenario
+
+    sc = load_tracking_scenario(scenario)
+    path = sc.build_reference()
+    CompiledRun(
+        sc.build_vehicle(), sc.build_surface(), path, sc.build_controller("pid"), 0.02,
+        sc.dt_s, sc.tracking_initial_state(path), sc.model, sc.record_every,
+        **sc.model_options(),
+    ).run()  # fmt: skip
+
+
+#: The stage the quick run's child reports (one line on its stdout): the batch kernel is in
+#: the cache (the run may compile the derived outputs, and simulate).
+STAGES = ("batch",)
+#: The line the run writes to the child's stdin once the tracking kernels are in the cache.
+TRACKING_DONE = "tracking"
+
+
+def dynamics_child(scenario: str | Path | None = None) -> None:
+    """The quick run's child: :func:`compile_batch_kernel`, reporting :data:`STAGES` on
+    stdout when done (the run then compiles the derived outputs); then, if a tracking
+    ``scenario`` is given, wait for the run's :data:`TRACKING_DONE` line on stdin (its
+    tracking kernels are in the cache: no function is compiled by both processes) and
+    compile the closed loop (:func:`compile_closed_loop`), which the run's tracking takes if
+    it is ready in time and every later quick run does (engine "auto"). End of stdin
+    without the line (the run ended or failed): no loop."""
+    out = os.fdopen(os.dup(1), "w")  # the stage lines; anything else printed is dropped
+    os.dup2(os.open(os.devnull, os.O_WRONLY), 1)
+    if _needed("dynamics"):
+        compile_batch_kernel()
+    print(f"{_PREFIX}{STAGES[0]}", file=out, flush=True)
+    if scenario is not None and _is_cold_loop():
+        if sys.stdin.readline().strip() == TRACKING_DONE:
+            compile_closed_loop(scenario)
+
+
+_PREFIX = "mecanum-precompile: "
+
+
+def _is_cold_loop() -> bool:
+    from ..dynamics.integrate import _is_cold
+    from ..tracking.loop import run_compiled
+
+    return _is_cold(run_compiled)
 
 
 #: Groups of work a child can be asked for: name -> (dispatchers it compiles, how (called
 #: with the group's arguments)).
 GROUPS = {
     "tracking": (tracking_kernels, compile_tracking_kernels),
-    "dynamics": (dynamics_kernels, compile_dynamics_kernels),
+    "dynamics": (dynamics_kernels, dynamics_child),
 }
 
 
@@ -148,6 +232,7 @@ class Precompile:
 
     def __init__(self, proc: subprocess.Popen | None = None):
         self.proc = proc
+        self.stages: set[str] = set()
 
     def wait(self, timeout_s: float = WAIT_S) -> bool:
         """Wait until the child has finished (True if it ran and succeeded); a child still
@@ -160,6 +245,42 @@ class Precompile:
             self.close()
             return False
 
+    def wait_for(self, stage: str, timeout_s: float = WAIT_S) -> bool:
+        """Wait until the child reports ``stage`` (:data:`STAGES`; True) or ends without it
+        (False); a child still running after ``timeout_s`` is ended (False). A child
+        started without a pipe (the "tracking" group) reports nothing: this is
+        :meth:`wait`."""
+        if self.proc is None:
+            return False
+        if self.proc.stdout is None:
+            return self.wait(timeout_s)
+        if stage in self.stages:
+            return True
+        timer = threading.Timer(timeout_s, self.close)  # ending it ends the read below
+        timer.start()
+        try:
+            for line in self.proc.stdout:  # until the child ends (end of file)
+                if line.startswith(_PREFIX):
+                    self.stages.add(line[len(_PREFIX) :].strip())
+                if stage in self.stages:
+                    return True
+            return False
+        except (OSError, ValueError):  # the pipe closed under the read
+            return False
+        finally:
+            timer.cancel()
+            timer.join()  # a child it ended is reaped before this returns
+
+    def tell(self, line: str) -> None:
+        """Write ``line`` to the child's stdin (nothing if it has none or has ended)."""
+        if self.proc is None or self.proc.stdin is None:
+            return
+        try:
+            self.proc.stdin.write(line + "\n")
+            self.proc.stdin.flush()
+        except (OSError, ValueError):  # the child ended: it needs nothing more
+            pass
+
     def close(self) -> None:
         """End the child if it still runs."""
         if self.proc is not None and self.proc.poll() is None:
@@ -171,36 +292,48 @@ class Precompile:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+        for f in (self.proc.stdin, self.proc.stdout) if self.proc is not None else ():
+            if f is not None:
+                try:
+                    f.close()
+                except OSError:
+                    pass
 
 
-def _needed(group: str) -> bool:
+def _needed(group: str, *args: str | Path) -> bool:
     """True if some target of ``group`` has a cold cache (nothing compiled in this process,
-    no valid cache index on disk), judged as the dynamics' compile notice judges it."""
+    no valid cache index on disk), judged as the dynamics' compile notice judges it; for
+    "dynamics" with a tracking scenario the closed loop counts too."""
     from ..dynamics.integrate import _is_cold
 
-    return any(_is_cold(d) for d in GROUPS[group][0]())
+    cold = any(_is_cold(d) for d in GROUPS[group][0]())
+    return cold or (group == "dynamics" and bool(args) and _is_cold_loop())
 
 
 def start(group: str, *args: str | Path) -> Precompile:
     """Start a child compiling ``group`` (with the arguments ``args``: the tracking scenario
-    file for "tracking", none for "dynamics"); without one (``proc`` None) if there is
-    nothing to gain (see the module docstring) or it cannot start."""
+    file for "tracking"; for "dynamics" optionally, then the child also compiles the closed
+    loop, :func:`dynamics_child`); without one (``proc`` None) if there is nothing to gain
+    (see the module docstring) or it cannot start. A "dynamics" child talks through pipes
+    (:meth:`Precompile.wait_for`, :meth:`Precompile.tell`)."""
     if os.environ.get(ENV_SWITCH, "1") == "0":
         return Precompile()
     try:
         from numba.core import config
 
-        if config.DISABLE_JIT or not _needed(group):
+        if config.DISABLE_JIT or not _needed(group, *args):
             return Precompile()
         env = dict(os.environ)
         root = str(Path(__file__).resolve().parents[2])  # the directory holding mecanum/
         env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
+        piped = group == "dynamics"
         proc = subprocess.Popen(
             [sys.executable, "-m", "mecanum.studies.precompile", group, *map(str, args)],
             env=env,
-            stdin=subprocess.DEVNULL,
-            stdout=subprocess.DEVNULL,
+            stdin=subprocess.PIPE if piped else subprocess.DEVNULL,
+            stdout=subprocess.PIPE if piped else subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
+            text=True,
         )
     except Exception:  # noqa: BLE001 - only a speed-up: the run goes on without it
         return Precompile()

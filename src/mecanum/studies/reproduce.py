@@ -174,9 +174,11 @@ class Setting:
     #: the MuJoCo validation section, when the extra is installed (full only)
     validation: bool = True
     #: how the tracking runs are integrated (:func:`mecanum.tracking.track`): "compiled"
-    #: (one numba loop; fastest warm) or "simulate" (the controller as a callable drive of
+    #: (one numba loop; fastest warm), "simulate" (the controller as a callable drive of
     #: simulate(), on the kernels the rest of the run compiles anyway: no closed loop to
-    #: compile, the same result; quick mode, to cut its cold start)
+    #: compile) or "auto" (the compiled loop if numba's cache holds it, else simulate():
+    #: quick mode, fast warm without compiling the loop cold). The same results, bitwise
+    #: (tests); the report's "About this run" says which engine ran.
     tracking_engine: str = "compiled"
     #: which kernels a second process compiles on a cold cache (:mod:`.precompile`):
     #: "tracking" (the controller and tracking kernels, while this process compiles the
@@ -212,11 +214,11 @@ class Setting:
             if self.identify_surfaces
             else ""
         )
-        engine = (
-            "; tracking through simulate() (no compiled closed loop)"
-            if self.tracking_engine == "simulate"
-            else ""
-        )
+        engine = {
+            "simulate": "; tracking through simulate() (no compiled closed loop)",
+            "auto": "; tracking through the compiled closed loop if already compiled, "
+            "else through simulate() (the same numbers)",
+        }.get(self.tracking_engine, "")
         beyond = (
             "; the wheel-slip section and, with the mujoco extra, the MuJoCo validation"
             if self.slip_section and self.validation
@@ -242,7 +244,8 @@ FULL = Setting(
 #: The quick look (our choice: three angles around the paper's two on concrete, a 10 s
 #: Fig. 13 run recorded every 10 ms, no extra paths, no reference check, synthetic trials
 #: on two floors, only the paper's figures, no wheel-slip or MuJoCo section, tracking
-#: through simulate() so that no compiled closed loop is built; on a cold cache the
+#: through the compiled loop only if it is compiled already (else simulate(), so that a
+#: cold run builds no compiled closed loop itself); on a cold cache the
 #: dynamics kernels compile in a second process while this one compiles the controller's:
 #: bench_reproduce.py measures its share of the full run).
 QUICK = Setting(
@@ -258,15 +261,16 @@ QUICK = Setting(
     identify_surfaces=("concrete", "wood"),
     slip_section=False,
     validation=False,
-    tracking_engine="simulate",
+    tracking_engine="auto",
     background="dynamics",
 )
 
 
 def progress_steps(quick: bool = False) -> int:
     """How many steps :func:`reproduce` reports to ``progress`` before "report" (the
-    sections, and in quick mode the controller step before the first simulation)."""
-    return 10 + ((QUICK if quick else FULL).background == "dynamics")
+    sections, and in quick mode the controller and the dynamics steps before the first
+    simulation)."""
+    return 10 + 2 * ((QUICK if quick else FULL).background == "dynamics")
 
 
 def _tracking_scenario(toml: Path, setting: Setting) -> Any:
@@ -307,8 +311,8 @@ def reproduce(
     # (precompile, Setting.background; the results do not depend on it), started before
     # the imports below: a cold quick run waits for this child
     tracking_toml = data_file("track_sinusoid.toml")
-    bg_args = (tracking_toml,) if setting.background == "tracking" else ()
-    background = precompile.start(setting.background, *bg_args)
+    # (the "dynamics" child also compiles the closed loop, later, for the next quick run)
+    background = precompile.start(setting.background, tracking_toml)
     try:
         from .. import __version__
         from ..identify import identify, load_trials
@@ -487,15 +491,20 @@ def reproduce(
             )
 
         # ---- the controller first while the dynamics compile in the background ----------
-        # (no function of mecanum.dynamics before the wait: a test checks it)
+        # (no function of mecanum.dynamics before the first wait: a test checks it)
         if setting.background == "dynamics":
             with timed("Figs. 9-12: controller kernels and figures"):
                 precompile.compile_tracking_kernels(tracking_toml)
+                background.tell(precompile.TRACKING_DONE)  # the child may compile the loop
                 if not setting.all_figures:
                     _controller_figures(
                         _tracking_scenario(tracking_toml, setting), stage / "tracking"
                     )
-            background.wait()  # the dynamics kernels are in the cache now (or it was ended)
+            with timed("Dynamics kernels (derived outputs; waits for the second process)"):
+                # the child compiles the batch kernel, then (for the next quick run) the
+                # closed loop while this process compiles the derived outputs
+                background.wait_for("batch")  # (or it was ended: compiled here, then)
+                precompile.compile_derived_kernels()
 
         # ---- Figs. 5-7 -------------------------------------------------------------------
         with timed("Figs. 5-7: roller-angle study"):
@@ -552,7 +561,8 @@ def reproduce(
 
         # ---- Figs. 9-13: controller and tracking -----------------------------------------
         with timed("Figs. 9-13: fuzzy controller and tracking"):
-            background.wait()  # its kernels are in the cache now (or it was ended; or done)
+            if setting.background == "tracking":
+                background.wait()  # its kernels are in the cache now (or it was ended; or done)
             sc = _tracking_scenario(tracking_toml, setting)
             fuzzy = run_tracking(sc, controller="fuzzy", engine=setting.tracking_engine)
             pid = run_tracking(sc, controller="pid", engine=setting.tracking_engine)
@@ -642,7 +652,8 @@ def reproduce(
         with timed("Tuned controllers"):
             from .tuning_study import section as tuning_section
 
-            comp = tuning_section(rep, stage / "tuning", quick=quick)
+            comp = tuning_section(rep, stage / "tuning", engine=setting.tracking_engine)
+            engines = {r.engine for r in (fuzzy, pid, *comp.results.values())}
             result.key_numbers["tuning"] = comp.table.to_dict(orient="records")
 
         # ---- errata ------------------------------------------------------------------------
@@ -679,6 +690,12 @@ def reproduce(
             "in the paper's order."
         )
         headline.table(pd.DataFrame(headline_rows), "Paper against ours", "headline-table")
+        if setting.background == "dynamics" and background.proc is not None:
+            # a quick child still compiling the closed loop for the next quick run: let it
+            # finish (ending it would leave the next run to start it again, on simulate())
+            t_end = time.perf_counter()
+            background.wait()
+            result.timings_s["waiting for the second process"] = time.perf_counter() - t_end
         result.timings_s["total"] = time.perf_counter() - t_all
         about = rep.section("About this run", "about")
         meta = pd.DataFrame(
@@ -688,6 +705,7 @@ def reproduce(
                 {"item": "numpy", "value": np.__version__},
                 {"item": "command line", "value": cmd},
                 {"item": "mode", "value": f"{setting.name}: {setting.describe()}"},
+                {"item": "tracking engine", "value": ", ".join(sorted(engines))},
             ]
         )
         about.table(meta, "Run", "run-info")

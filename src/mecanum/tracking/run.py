@@ -19,9 +19,10 @@ from ..control.paper_controller import PaperControllerDesign
 from ..errors import UserInputError
 from ..simulate import Trajectory, build_trajectory, prepare, simulate, validate_run
 from ..surface import Surface
+from ..validity import warn_validity
 from ..vehicle import Vehicle
 from .drive import TrackingDrive
-from .loop import run_compiled
+from .loop import run_compiled, run_compiled_ready
 from .metrics import (
     SATURATION_WARN_FRACTION,
     TrackingResult,
@@ -31,7 +32,7 @@ from .metrics import (
     tracking_metrics,
 )
 from .schema import TrackingScenario, load_tracking_scenario
-from .spec import CONTROLLERS, ENGINES, TrackingController
+from .spec import AUTO_ENGINE, CONTROLLERS, ENGINES, TrackingController
 
 
 def track(
@@ -57,11 +58,15 @@ def track(
         initial: (X, Y, psi, vx, vy, omega); default: at rest at the path's start, heading
             along its tangent.
         engine: "compiled" (one numba loop, fast) or "simulate" (the law as a callable
-            drive of :func:`mecanum.simulate.simulate`).
+            drive of :func:`mecanum.simulate.simulate`); the two give bitwise the same
+            run. "auto": "compiled" if the loop is compiled already (in this process or in
+            numba's on-disk cache, :meth:`CompiledRun.ready`), else "simulate", which
+            compiles no closed loop (a short run that would otherwise wait seconds for its
+            first compilation); the result's ``engine`` says which one ran.
         record_every: keep every k-th step.
     """
-    if engine not in ENGINES:
-        raise UserInputError("engine", engine, f"one of {ENGINES}")
+    if engine not in (*ENGINES, AUTO_ENGINE):
+        raise UserInputError("engine", engine, f"one of {(*ENGINES, AUTO_ENGINE)}")
     if initial is None:
         x0, y0, p0 = path.start_pose()
         initial = (x0, y0, p0, 0.0, 0.0, 0.0)
@@ -71,23 +76,8 @@ def track(
     if n_sub < 1 or abs(n_sub * dt_s - period) > 1e-9:
         raise UserInputError("controller.control_period_s", period, f"a multiple of dt_s = {dt_s}")
     t_wall = time.perf_counter()
-    if engine == "simulate":
-        drive = TrackingDrive(controller, path)
-        traj = simulate(
-            vehicle,
-            surface,
-            drive,
-            duration_s,
-            dt_s,
-            model=model,
-            initial=s0,
-            control_period_s=period,
-            record_every=record_every,
-            **model_options,
-        )
-        counts = drive.counts.copy()
-        system = drive.system
-    else:
+    run = None
+    if engine != "simulate":
         run = CompiledRun(
             vehicle,
             surface,
@@ -100,11 +90,37 @@ def track(
             record_every,
             **model_options,
         )
+        if engine == AUTO_ENGINE:
+            engine = "compiled" if run.ready() else "simulate"
+    if engine == "simulate":
+        drive = TrackingDrive(controller, path)
+        traj = simulate(
+            vehicle,
+            surface,
+            drive,
+            duration_s,
+            dt_s,
+            model=model,
+            initial=s0,
+            control_period_s=period,
+            record_every=record_every,
+            check_validity=False,  # below, from the derived signals the metrics compute
+            **model_options,
+        )
+        counts = drive.counts.copy()
+        system = drive.system
+    else:
         run.run()
         traj, counts, system = run.trajectory(), run.counts.copy(), run.system
     wall = time.perf_counter() - t_wall
     err = _errors_along(traj, path, controller.window_m)
     metrics = tracking_metrics(traj, path, controller, err)
+    if engine == "simulate":
+        # simulate()'s validity warnings, checked after the metrics have computed the
+        # derived signals: the same numbers (bitwise) as the adhesion-extent pass that
+        # simulate() would run, a compiled kernel of its own (about 13 CPU-s to compile)
+        # that a quick report then needs nowhere
+        warn_validity(traj.validity(adhesion=False), stacklevel=2)
     clip = (
         {n: int(c) for n, c in zip(system.input_names, counts)}
         if controller.kind == "fuzzy"
@@ -198,10 +214,9 @@ class CompiledRun:
         self.window = self.path.window_segments(controller.window_m)
         self.counts = np.zeros(self.fa.n_in, dtype=np.int64)
 
-    def run(self) -> np.ndarray:
-        """Integrate the closed loop; returns the states (n_rec, 6) (also kept)."""
-        self.counts[:] = 0
-        run_compiled(
+    def _args(self) -> tuple:
+        """The arguments of :func:`run_compiled` for this run (its outputs included)."""
+        return (
             self.s0,
             self.params,
             float(self.dt_s),
@@ -219,6 +234,16 @@ class CompiledRun:
             self.stuck,
             self.counts,
         )
+
+    def ready(self) -> bool:
+        """True if :meth:`run` would not compile (the loop is compiled in this process or
+        in numba's on-disk cache for these argument types: :func:`run_compiled_ready`)."""
+        return run_compiled_ready(*self._args())
+
+    def run(self) -> np.ndarray:
+        """Integrate the closed loop; returns the states (n_rec, 6) (also kept)."""
+        self.counts[:] = 0
+        run_compiled(*self._args())
         return self.states
 
     def trajectory(self) -> Trajectory:
