@@ -259,6 +259,65 @@ def test_adhesion_extent_matches_the_arrays_on_arbitrary_samples(seed):
         assert first == (int(np.argmax(over)) if np.any(over) else None)
 
 
+def _stuck_set_samples(rng, jr: np.ndarray, n_blocks: int, block: int) -> np.ndarray:
+    """Twists (n_blocks * block, 3) in blocks of one random set of wheels at rest each (the
+    twist orthogonal to their rows of JR: every wheel rolls, one, two or three at rest),
+    with a few samples of a block off its set."""
+    out = np.empty((n_blocks * block, 3))
+    for b in range(n_blocks):
+        size = rng.integers(0, 4)
+        rest = rng.choice(4, size, replace=False)
+        nu = rng.normal(0.0, 0.3, (block, 3))
+        if size:
+            q, _ = np.linalg.qr(jr[rest].T)  # an orthonormal basis of the rows at rest
+            nu -= (nu @ q) @ q.T
+        off = rng.random(block) < 0.1
+        off[0] = False  # the block's first sample sets the mode of its lane loop
+        nu[off] = rng.normal(0.0, 0.3, (int(off.sum()), 3))
+        out[b * block : (b + 1) * block] = nu
+    return out
+
+
+@pytest.mark.parametrize("model", ["exact", "paper"])
+@pytest.mark.parametrize("seed", range(4))
+def test_vectorised_screen_gives_the_scalar_bounds_bitwise(model, seed):
+    """The extent's first pass vectorised over the samples of a block (contact._lanes, in
+    the mode of the block's first sample) gives every sample it decides the scalar pass's
+    four screening bounds, bitwise (it leaves out the holding moments' zero terms), and
+    hands the others to the scalar pass: blocks of random stuck sets (none, one, two or
+    three wheels at rest, holding or breaking loose, some samples off the block's set, some
+    held, a NaN), so that every compiled lane loop and the fallback are exercised."""
+    from mecanum.dynamics import contact, get_model
+    from mecanum.dynamics.layout import KERNEL_PARAMS
+
+    rng = np.random.default_rng(seed)
+    block = contact.SCREEN_BLOCK
+    angles = rng.uniform(20.0, 60.0, 4 if model == "exact" else 1)  # the printed model: one
+    veh = paper_table_1(roller_angle_deg=np.broadcast_to(angles, 4).copy())
+    surf = Surface("s", 0.2, 0.05, rng.uniform(0.05, 0.6), rng.uniform(0.05, 0.6))
+    _, row, veh = prepare(veh, surf, model, 1e-3)
+    params = get_model(model).wrap(row)
+    jr = KERNEL_PARAMS.get(row, "JR").reshape(4, 3)
+    n = 60 * block + 17  # a last, partial block
+    states = np.zeros((n, 6))
+    states[: n - 17, 3:] = _stuck_set_samples(rng, jr, 60, block)
+    # torques mostly within the breakaway moments (the stuck sets hold), some above
+    torques = rng.normal(0.0, 0.02, (n, 4)) * np.exp(rng.normal(0.0, 1.0, (n, 1)))
+    held = rng.random(n) < 0.02
+    states[n // 3, 5] = np.nan
+    args = contact._pass_inputs(states, torques, held, params, veh, surf)
+    vector, scalar = np.empty((n, 4)), np.empty((n, 4))
+    decided = contact.screen_bounds(*args, True, vector)
+    assert contact.screen_bounds(*args, False, scalar) == 0
+    assert np.array_equal(vector.view(np.int64), scalar.view(np.int64))  # bitwise, NaN too
+    assert decided > n // 5  # the lane loops decided a good share of the samples
+    use = contact.derived_signals(states, torques, held, params, veh, surf)["adhesion_use"]
+    over = np.any(use > 1.0, axis=1)
+    top, first = contact.adhesion_extent(states, torques, held, params, veh, surf)
+    assert np.array_equal(top, np.max(use), equal_nan=True)
+    assert first == (int(np.argmax(over)) if np.any(over) else None)
+
+
 # ---- closed forms of straight motion (docs/design.md 3) ---------------------------------------
 def _straight_closed_form(veh: Vehicle, surf: Surface, torque: float, t: np.ndarray):
     """v(t) = v* (1 - exp(-t / tau)), v* = (M/(P R) - F0)/K, tau = (m + 4 J1/R^2)/(4 K P)."""

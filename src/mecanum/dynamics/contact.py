@@ -37,6 +37,7 @@ from ..vehicle import Vehicle
 from . import kernel as K
 from .layout import PackedRow
 from .pointers import data_pointer
+from .resistance import rolling_moment
 
 
 def contact_forces(
@@ -193,19 +194,16 @@ SCREEN_ABSOLUTE = 1e-280
 SCREEN_BLOCK = 64
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
-def _sample_spins(p, law, states, torques, held, n):
-    """:func:`_spin_balance` of the four wheels at sample n (``p`` a pointer to the
-    parameter row, ``law`` from :func:`_law`): :func:`.kernel.sample_outputs`, with the
-    body acceleration zero for a sample held at rest (as :func:`_contact_pass`)."""
-    m0 = torques[n, 0]
-    m1 = torques[n, 1]
-    m2 = torques[n, 2]
-    m3 = torques[n, 3]
-    _, a0, a1, a2, q0, q1, q2, q3 = K.sample_outputs(
-        p, states[n, 3], states[n, 4], states[n, 5], m0, m1, m2, m3
-    )
-    if held[n]:  # held at rest by the integrator: the body does not accelerate
+@nb.njit(cache=True, error_model="numpy", nogil=True)
+def _spins(p, law, vx, vy, om, m0, m1, m2, m3, held):
+    """:func:`_spin_balance` of the four wheels of one sample of twist (vx, vy, om) and
+    torques m0..m3 (``p`` a pointer to the parameter row, ``law`` from :func:`_law`):
+    :func:`.kernel.sample_outputs`, with the body acceleration zero for a sample held at
+    rest (as :func:`_contact_pass`). A call, not inlined: the extent's passes use it for
+    the samples their screening cannot decide, and each inlined copy of sample_outputs
+    cost seconds of compilation."""
+    _, a0, a1, a2, q0, q1, q2, q3 = K.sample_outputs(p, vx, vy, om, m0, m1, m2, m3)
+    if held:  # held at rest by the integrator: the body does not accelerate
         a0 = 0.0
         a1 = 0.0
         a2 = 0.0
@@ -218,11 +216,361 @@ def _sample_spins(p, law, states, torques, held, n):
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+def _sample_spins(p, law, states, torques, held, n):
+    """:func:`_spins` of sample n of a run."""
+    return _spins(
+        p, law, states[n, 3], states[n, 4], states[n, 5],
+        torques[n, 0], torques[n, 1], torques[n, 2], torques[n, 3], held[n],
+    )  # fmt: skip
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
 def _bound(spin, k):
     """Upper bound of a wheel's rounded use^2 from its spin balance (:func:`_extent_pass`):
     +inf for a NaN, so that it is never screened out."""
     x = spin * spin * k + SCREEN_ABSOLUTE
     return x if x == x else math.inf
+
+
+@nb.njit(cache=True, error_model="numpy", nogil=True)
+def _screen_factors(r_cos, cos_d, s_sin_d, lim_lon, lim_lat):
+    """k_i of :func:`_extent_pass` (4,): a wheel's use squared per spin balance squared,
+    ((cos delta / theta_lon N)^2 + (s sin delta / theta_lat N)^2) / (R cos delta)^2
+    [1 / (N m)^2], widened by :data:`SCREEN_RELATIVE`."""
+    k = np.empty(4)
+    for i in range(4):
+        k[i] = (
+            ((cos_d[i] / lim_lon[i]) ** 2 + (s_sin_d[i] / lim_lat[i]) ** 2)
+            / (r_cos[i] * r_cos[i])
+            * (1.0 + SCREEN_RELATIVE)
+        )
+    return k
+
+
+# ---- the first pass of the extent, vectorised over the samples of a block ---------------
+# sample_outputs' common case, the mode the wheels at rest form (every wheel rolling, or a
+# stuck set S whose G_SS has full rank and whose holding margin is met), is the same
+# arithmetic for every sample of a block in that mode: one loop over the block's samples
+# (the "lanes") with no branch and no call, which the compiler vectorises (AVX: 4 samples
+# per instruction; checked in the assembly: packed ymm arithmetic). The loop takes S from
+# the block's first sample and flags every lane whose own mode is another (a wheel at rest
+# outside S or rolling inside it, a margin not met, a sample held at rest, a NaN); those
+# samples are redone by the scalar sample_outputs. The lane loop is the scalar
+# arithmetic, operation for operation (no fastmath: no reassociation, no contraction), with
+# the wheels in "slots": S's wheels first, then the rolling ones, each in ascending order
+# (the order in which sample_outputs sums them), so that the loop for |S| = s stuck wheels
+# is one of three compiled loops (s = 0, 1, 2) with s a constant in it; a block of three
+# stuck wheels (one wheel rolling: rare but for a moment before rest) takes the scalar pass
+# (our choice: each loop costs 1.5-2 s of a cold cache's compilation). It leaves out the
+# holding moments'
+# products with the zero rolling speeds of the wheels outside S (X_S r with r_j = 0 there):
+# adding a product x * 0.0 (x finite) changes a sum at most in the sign of a zero result,
+# such a sign changes no non-zero result of +, - or * after it, and the bound squares the
+# spin balance: the bounds are bitwise those of the scalar pass (tested, lane by lane).
+_LANES = SCREEN_BLOCK
+# rows of the block buffer (row r, lane j at r * _LANES + j): twist, torques, held
+_W_VX = 0
+_W_VY = 1
+_W_OM = 2
+_W_M = 3  # torques of wheels 1..4: 4 rows
+_W_HELD = 7  # 1.0 where the integrator held the vehicle at rest
+_W_ROWS = 8
+# rows of the lane results: the bound per slot, their maximum, the flag
+_O_BOUND = 0  # 4 rows
+_O_MAX = 4
+_O_OK = 5  # 1.0: the lane's mode is the block's, its bounds are the scalar pass's
+_O_ROWS = 6
+# the constants of a block's mode (:func:`_screen_slots`): B (3 x 4), a_ext, c_x, c_y, then
+# per slot k (at _C_SLOT + _C_STRIDE k) its wheel i's JR_i (3), P R K, P R F0, column i of
+# B_res (3), row i of H_S (3), X_S[i, j] for the stuck slots' wheels j (3), J1, Jw_i (3), k_i
+_C_B = 0
+_C_AE = 12
+_C_CX = 15
+_C_CY = 18
+_C_SLOT = 21
+_K_JR = 0
+_K_PRK = 3
+_K_PRF0 = 4
+_K_BR = 5
+_K_H = 8
+_K_X = 11
+_K_J1 = 14
+_K_JW = 15
+_K_FACTOR = 18
+_C_STRIDE = 19
+_C_SIZE = _C_SLOT + 4 * _C_STRIDE
+
+
+# The helpers below are inlined by numba (the vectoriser needs one loop body with no call)
+# and written flat, with no inlined helper of their own: numba copies an inlined function's
+# code once per call site, nested ones included, and a first version with a helper per
+# parameter load took ~25 s per loop to compile.
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+def _lane_free(s, c, k, vx, vy, om, a0, a1, a2, ok):
+    """Slot k's part of the free acceleration (kernel._afree: a rolling wheel's
+    resistance at its Coulomb sign; none for a stuck one), the flag updated with its
+    mode (at rest iff stuck), and its resistance moment."""
+    b = _C_SLOT + _C_STRIDE * k
+    v = c[b + _K_JR] * vx + c[b + _K_JR + 1] * vy + c[b + _K_JR + 2] * om
+    rest = abs(v) <= K.VZERO
+    if k < s:
+        return a0, a1, a2, ok & rest, 0.0
+    q = rolling_moment(c[b + _K_PRK], c[b + _K_PRF0], v, 1.0 if v > 0.0 else -1.0)
+    return (
+        a0 - c[b + _K_BR] * q,
+        a1 - c[b + _K_BR + 1] * q,
+        a2 - c[b + _K_BR + 2] * q,
+        ok & (not rest),
+        q,
+    )
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+def _lane_rest(s, c, k, a0, a1, a2, ok):
+    """For stuck slot k: the flag updated with its holding margin b - |H_S a_free| >= 0
+    (kernel._margin_simple), and its rolling acceleration JR a_free (kernel._hold's r);
+    for another, (flag, 0)."""
+    if k >= s:
+        return ok, 0.0
+    b = _C_SLOT + _C_STRIDE * k
+    h = c[b + _K_H] * a0 + c[b + _K_H + 1] * a1 + c[b + _K_H + 2] * a2
+    r = c[b + _K_JR] * a0 + c[b + _K_JR + 1] * a1 + c[b + _K_JR + 2] * a2
+    return ok & (c[b + _K_PRF0] - abs(h) >= 0.0), r
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+def _lane_hold(s, c, k, r0, r1, r2, a0, a1, a2):
+    """For stuck slot k: its minimum-norm holding moment, X_S r over the stuck slots'
+    rolling accelerations (kernel._hold, its zero terms left out: see above), and the
+    acceleration with it taken off (sample_outputs); for another, (0, a)."""
+    if k >= s:
+        return 0.0, a0, a1, a2
+    b = _C_SLOT + _C_STRIDE * k
+    h = c[b + _K_X] * r0
+    if s > 1:
+        h = h + c[b + _K_X + 1] * r1
+    if s > 2:
+        h = h + c[b + _K_X + 2] * r2
+    return h, a0 - c[b + _K_BR] * h, a1 - c[b + _K_BR + 1] * h, a2 - c[b + _K_BR + 2] * h
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+def _lane_bound(c, k, m, q, a0, a1, a2):
+    """:func:`_bound` of slot k's spin balance (:func:`_spin_balance`) from its torque m
+    and resistance q [N m] and the body acceleration."""
+    b = _C_SLOT + _C_STRIDE * k
+    wacc = c[b + _K_JW] * a0 + c[b + _K_JW + 1] * a1 + c[b + _K_JW + 2] * a2
+    spin = m - q - c[b + _K_J1] * wacc
+    x = spin * spin * c[b + _K_FACTOR] + SCREEN_ABSOLUTE
+    return x if x == x else math.inf
+
+
+@nb.njit(cache=True, error_model="numpy", nogil=True)
+def _lanes(s, m, c, w, out, m_0, m_1, m_2, m_3):
+    """The screening bounds of lanes 0..m-1 of a block in the mode of the constants ``c``
+    with s stuck wheels (a constant at each use): block buffer ``w`` (only read), results
+    ``out`` (only written); m_k is the row of ``w`` with slot k's torque. Indices are
+    unsigned: numba then emits no negative-index wraparound select, which hides the access
+    pattern from the vectoriser."""
+    nb.literally(s)  # one compiled loop per number of stuck wheels, s a constant in it
+    L = nb.uint64(_LANES)
+    for j in range(nb.uint64(0), nb.uint64(m)):
+        vx = w[_W_VX * L + j]
+        vy = w[_W_VY * L + j]
+        om = w[_W_OM * L + j]
+        t0 = w[_W_M * L + j]
+        t1 = w[(_W_M + 1) * L + j]
+        t2 = w[(_W_M + 2) * L + j]
+        t3 = w[(_W_M + 3) * L + j]
+        # kernel._drive and the first terms of kernel._afree, in their order
+        a0 = om * (vy * c[_C_CX] - vx * c[_C_CY]) + (
+            c[_C_B] * t0 + c[_C_B + 1] * t1 + c[_C_B + 2] * t2 + c[_C_B + 3] * t3 + c[_C_AE]
+        )
+        a1 = om * (vy * c[_C_CX + 1] - vx * c[_C_CY + 1]) + (
+            c[_C_B + 4] * t0 + c[_C_B + 5] * t1 + c[_C_B + 6] * t2 + c[_C_B + 7] * t3
+            + c[_C_AE + 1]
+        )  # fmt: skip
+        a2 = om * (vy * c[_C_CX + 2] - vx * c[_C_CY + 2]) + (
+            c[_C_B + 8] * t0 + c[_C_B + 9] * t1 + c[_C_B + 10] * t2 + c[_C_B + 11] * t3
+            + c[_C_AE + 2]
+        )  # fmt: skip
+        ok = w[_W_HELD * L + j] == 0.0
+        a0, a1, a2, ok, q0 = _lane_free(s, c, 0, vx, vy, om, a0, a1, a2, ok)
+        a0, a1, a2, ok, q1 = _lane_free(s, c, 1, vx, vy, om, a0, a1, a2, ok)
+        a0, a1, a2, ok, q2 = _lane_free(s, c, 2, vx, vy, om, a0, a1, a2, ok)
+        a0, a1, a2, ok, q3 = _lane_free(s, c, 3, vx, vy, om, a0, a1, a2, ok)
+        ok, r0 = _lane_rest(s, c, 0, a0, a1, a2, ok)
+        ok, r1 = _lane_rest(s, c, 1, a0, a1, a2, ok)
+        ok, r2 = _lane_rest(s, c, 2, a0, a1, a2, ok)
+        h0, a0, a1, a2 = _lane_hold(s, c, 0, r0, r1, r2, a0, a1, a2)
+        h1, a0, a1, a2 = _lane_hold(s, c, 1, r0, r1, r2, a0, a1, a2)
+        h2, a0, a1, a2 = _lane_hold(s, c, 2, r0, r1, r2, a0, a1, a2)
+        # a stuck wheel's resistance is its holding moment (within its bounds: no null space)
+        b0 = _lane_bound(c, 0, w[m_0 * L + j], h0 if s > 0 else q0, a0, a1, a2)
+        b1 = _lane_bound(c, 1, w[m_1 * L + j], h1 if s > 1 else q1, a0, a1, a2)
+        b2 = _lane_bound(c, 2, w[m_2 * L + j], h2 if s > 2 else q2, a0, a1, a2)
+        b3 = _lane_bound(c, 3, w[m_3 * L + j], q3, a0, a1, a2)
+        out[(_O_BOUND) * L + j] = b0
+        out[(_O_BOUND + 1) * L + j] = b1
+        out[(_O_BOUND + 2) * L + j] = b2
+        out[(_O_BOUND + 3) * L + j] = b3
+        # max as selects (the builtin is a call when the vectoriser runs)
+        x01 = b0 if b0 > b1 else b1
+        x23 = b2 if b2 > b3 else b3
+        out[_O_MAX * L + j] = x01 if x01 > x23 else x23
+        out[_O_OK * L + j] = 1.0 if ok else 0.0
+
+
+@nb.njit(cache=True, error_model="numpy", nogil=True)
+def _screen_slots(p, smask, law, k, c, slot):
+    """The constants ``c`` of the lane loop for the stuck set ``smask`` and the wheel of
+    each slot (``slot``, (4,) int64); returns the number of stuck wheels, or -1 where the
+    lane loop does not apply: three or four wheels (no compiled loop), a set whose G_SS is
+    not of full rank (a redundant set: the scalar pass's full mode solve), a null vector
+    (its holding moments would move along it), or a constant that is not finite (the
+    left-out zero terms would not be zero)."""
+    if smask != 0 and (smask in (7, 11, 13, 14, 15) or p[K.SM0 + smask] < 0.5):
+        return -1
+    s = 0
+    for i in range(4):
+        if (smask >> i) & 1:
+            slot[s] = i
+            s += 1
+    r = s
+    for i in range(4):
+        if (smask >> i) & 1 == 0:
+            slot[r] = i
+            r += 1
+    for f in range(12):
+        c[_C_B + f] = p[K.B0 + f]
+    for d in range(3):
+        c[_C_AE + d] = p[K.AE0 + d]
+        c[_C_CX + d] = p[K.CX0 + d]
+        c[_C_CY + d] = p[K.CY0 + d]
+    jw = law[0]
+    for kk in range(4):
+        i = slot[kk]
+        b = _C_SLOT + _C_STRIDE * kk
+        for d in range(3):
+            c[b + _K_JR + d] = p[K.JR0 + 3 * i + d]
+            c[b + _K_BR + d] = p[K.BR0 + 4 * d + i]
+            c[b + _K_H + d] = p[K.HM0 + 12 * smask + 3 * i + d]
+            c[b + _K_X + d] = p[K.XM0 + 16 * smask + 4 * i + slot[d]] if d < s else 0.0
+            c[b + _K_JW + d] = jw[3 * i + d]
+        c[b + _K_PRK] = p[K.PRK0 + i]
+        c[b + _K_PRF0] = p[K.PRF0 + i]
+        c[b + _K_J1] = law[1][i]
+        c[b + _K_FACTOR] = k[i]
+        if (smask >> i) & 1 and p[K.NM0 + 4 * smask + i] != 0.0:
+            return -1
+    for f in range(_C_SIZE):
+        if not math.isfinite(c[f]):
+            return -1
+    return s
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+def _rest_set(p, vx, vy, om):
+    """The wheels at rest at a twist (bit i: wheel i + 1), as kernel._mode's candidates."""
+    c0 = K._sign_or_zero(K._v(p, 0, vx, vy, om))[0]
+    c1 = K._sign_or_zero(K._v(p, 1, vx, vy, om))[0]
+    c2 = K._sign_or_zero(K._v(p, 2, vx, vy, om))[0]
+    c3 = K._sign_or_zero(K._v(p, 3, vx, vy, om))[0]
+    return c0 | (c1 << 1) | (c2 << 2) | (c3 << 3)
+
+
+@nb.njit(cache=True, error_model="numpy", nogil=True)
+def _screen_pass(p, law, k, states, torques, held, vector, block_bound, sample_bound):
+    """The first pass of :func:`_extent_pass`: ``block_bound[b]``, the largest
+    :func:`_bound` of the samples of block b (:data:`SCREEN_BLOCK` samples), by the lane
+    loop in the mode of the block's first sample where it applies and by
+    :func:`_sample_spins` elsewhere (everywhere when ``vector`` is False). Writes each
+    sample's four bounds to ``sample_bound`` (n, 4) if that has rows (for the tests).
+    Returns the number of samples the lane loop decided."""
+    n = states.shape[0]
+    w = np.zeros(_W_ROWS * _LANES)
+    out = np.zeros(_O_ROWS * _LANES)
+    c = np.empty(_C_SIZE)
+    slot = np.zeros(4, dtype=np.int64)
+    keep = sample_bound.shape[0] > 0
+    loaded = -1
+    s = -1
+    decided = 0
+    for b in range(block_bound.shape[0]):
+        lo = b * _LANES
+        m = min(n, lo + _LANES) - lo
+        rest = _rest_set(p, states[lo, 3], states[lo, 4], states[lo, 5]) if vector else -1
+        if rest != loaded:
+            s = _screen_slots(p, rest, law, k, c, slot) if vector else -1
+            loaded = rest
+        if s >= 0:
+            for j in range(m):
+                w[_W_VX * _LANES + j] = states[lo + j, 3]
+                w[_W_VY * _LANES + j] = states[lo + j, 4]
+                w[_W_OM * _LANES + j] = states[lo + j, 5]
+                for i in range(4):
+                    w[(_W_M + i) * _LANES + j] = torques[lo + j, i]
+                w[_W_HELD * _LANES + j] = 1.0 if held[lo + j] else 0.0
+            r0 = nb.uint64(_W_M + slot[0])  # the rows of the slots' torques
+            r1 = nb.uint64(_W_M + slot[1])
+            r2 = nb.uint64(_W_M + slot[2])
+            r3 = nb.uint64(_W_M + slot[3])
+            if s == 0:  # literal arguments: one compiled loop each
+                _lanes(0, m, c, w, out, r0, r1, r2, r3)
+            elif s == 1:
+                _lanes(1, m, c, w, out, r0, r1, r2, r3)
+            else:
+                _lanes(2, m, c, w, out, r0, r1, r2, r3)
+        x = -math.inf
+        for j in range(m):
+            if s >= 0 and out[_O_OK * _LANES + j] != 0.0:
+                x = max(x, out[_O_MAX * _LANES + j])
+                decided += 1
+                if keep:
+                    for kk in range(4):
+                        sample_bound[lo + j, slot[kk]] = out[(_O_BOUND + kk) * _LANES + j]
+                continue
+            s0, s1, s2, s3 = _sample_spins(p, law, states, torques, held, lo + j)
+            b0, b1, b2, b3 = _bound(s0, k[0]), _bound(s1, k[1]), _bound(s2, k[2]), _bound(s3, k[3])
+            x = max(x, b0, b1, b2, b3)
+            if keep:
+                sample_bound[lo + j, 0] = b0
+                sample_bound[lo + j, 1] = b1
+                sample_bound[lo + j, 2] = b2
+                sample_bound[lo + j, 3] = b3
+        block_bound[b] = x
+    return decided
+
+
+@nb.njit(cache=True, error_model="numpy", nogil=True)
+def screen_bounds(
+    states,
+    torques,
+    held,
+    row,
+    jw,
+    j1,
+    r_cos,
+    cos_d,
+    s_sin_d,
+    lim_lon,
+    lim_lat,
+    vector,
+    sample_bound,
+):
+    """Every sample's four screening bounds (n, 4) of :func:`_extent_pass`'s first pass,
+    into ``sample_bound``, by the lane loop where it applies (``vector``) or by the scalar
+    pass alone: for the tests, which compare the two bitwise. Returns the number of
+    samples the lane loop decided."""
+    n = states.shape[0]
+    block_bound = np.empty((n + SCREEN_BLOCK - 1) // SCREEN_BLOCK)
+    k = _screen_factors(r_cos, cos_d, s_sin_d, lim_lon, lim_lat)
+    law = _law(jw, j1, r_cos, cos_d, s_sin_d, lim_lon, lim_lat)
+    return _screen_pass(
+        data_pointer(row), law, k, states, torques, held, vector, block_bound, sample_bound
+    )
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
@@ -262,7 +610,8 @@ def _extent_pass(states, torques, held, row, jw, j1, r_cos, cos_d, s_sin_d, lim_
     (s sin delta / theta_lat N)^2) / (R cos delta)^2, so spin^2 k (1 + SCREEN_RELATIVE) +
     SCREEN_ABSOLUTE bounds the law's own rounded u^2 + w^2 from above without its
     divisions and square root. A first pass forms the bound's maximum per block of
-    :data:`SCREEN_BLOCK` samples; the block of the largest then gets the exact law, which
+    :data:`SCREEN_BLOCK` samples (:func:`_screen_pass`, vectorised over the samples of a
+    block); the block of the largest then gets the exact law, which
     sets the threshold (the maximum use squared, shrunk by the same slack, and 1 while no
     use above 1 is found); a second pass, in order, evaluates the blocks, and in them the
     wheels, whose bound reaches the threshold: a wheel below it can neither raise the
@@ -271,24 +620,14 @@ def _extent_pass(states, torques, held, row, jw, j1, r_cos, cos_d, s_sin_d, lim_
     re-evaluating every sample)."""
     p = data_pointer(row)
     law = _law(jw, j1, r_cos, cos_d, s_sin_d, lim_lon, lim_lat)
-    k = np.empty(4)
-    for i in range(4):
-        k[i] = (
-            ((cos_d[i] / lim_lon[i]) ** 2 + (s_sin_d[i] / lim_lat[i]) ** 2)
-            / (r_cos[i] * r_cos[i])
-            * (1.0 + SCREEN_RELATIVE)
-        )
+    k = _screen_factors(r_cos, cos_d, s_sin_d, lim_lon, lim_lat)
     n = states.shape[0]
     n_blocks = (n + SCREEN_BLOCK - 1) // SCREEN_BLOCK
     block_bound = np.empty(n_blocks)
+    _screen_pass(p, law, k, states, torques, held, True, block_bound, np.empty((0, 4)))
     best = 0
     for b in range(n_blocks):
-        x = -math.inf
-        for j in range(b * SCREEN_BLOCK, min(n, (b + 1) * SCREEN_BLOCK)):
-            s0, s1, s2, s3 = _sample_spins(p, law, states, torques, held, j)
-            x = max(x, _bound(s0, k[0]), _bound(s1, k[1]), _bound(s2, k[2]), _bound(s3, k[3]))
-        block_bound[b] = x
-        if x > block_bound[best]:
+        if block_bound[b] > block_bound[best]:
             best = b
     # the seed: only the maximum is kept from it (the first excess needs the samples in order)
     top, nan, _, _ = _extent_block(
