@@ -66,6 +66,18 @@ def validate_run(duration_s: float, dt_s: float, record_every: int) -> int:
     return n_steps
 
 
+def _sample_times(n_steps: int, dt_s: float, record_every: int) -> np.ndarray:
+    """The recorded sample times [s] of a run of ``n_steps`` steps of ``dt_s`` keeping every
+    ``record_every``-th: (j dt) k for j = 0 .. n_steps // k, in one array (the products
+    in place: a long run's temporaries cost more than the arithmetic), bitwise
+    ``np.arange(n) * dt * k``."""
+    t = np.arange(n_steps // record_every + 1, dtype=float)
+    t *= dt_s
+    if record_every != 1:  # x * 1 is x: no pass
+        t *= record_every
+    return t
+
+
 def _check_memory(rows: int, per_row: int, duration_s: float) -> None:
     """Refuse a run whose recorded samples would exceed the memory limit (the same guard
     as the command line's, :mod:`mecanum.limits`)."""
@@ -226,7 +238,7 @@ def simulate(
     prep = spec.prepare(vehicle, surface, dt_s, slope_angle_rad, **model_options)
     params = prep.params.row
     s0 = _model_state(spec, prep.vehicle, _initial_state(initial, 1))
-    t = np.arange(n_steps // record_every + 1) * dt_s * record_every
+    t = _sample_times(n_steps, dt_s, record_every)
     meta = {"slope_angle_rad": slope_angle_rad, **model_options}
     if isinstance(drive, TorqueSchedule):
         if drive.batch_size != 1:
@@ -239,7 +251,10 @@ def simulate(
             )
             states = states[:, 0]
             torques = drive.at(t)[0]
-            stuck = np.concatenate([[spec.initially_stuck(s0[0], torques[0], params)], stuck[:, 0]])
+            held = np.empty(t.size, dtype=bool)  # the initial state's flag, then the steps'
+            held[0] = spec.initially_stuck(s0[0], torques[0], params)
+            held[1:] = stuck[:, 0]
+            stuck = held
         else:
             torques = drive.at(t)[0]
             states, stuck = spec.reference(s0[0], t, drive, params, rtol, atol)
@@ -366,7 +381,7 @@ def simulate_batch(
     )
     _check_memory((n_steps // record_every + 1) * n, per_row, duration_s)
     s0 = _initial_state(initial, n)
-    t = np.arange(n_steps // record_every + 1) * dt_s * record_every
+    t = _sample_times(n_steps, dt_s, record_every)
     n_rec = t.size
     drive = as_drive(drive)
     model_arr = np.array(models, dtype=object)

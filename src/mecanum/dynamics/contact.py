@@ -27,6 +27,7 @@ rule a wheel out (:func:`_extent_pass`). :func:`contact_forces` and
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numba as nb
@@ -146,13 +147,22 @@ def _law_arrays(params: PackedRow, vehicle: Vehicle, surface: Surface) -> tuple[
     """The per-wheel constants of the contact law for :func:`_contact_pass`: Jw, J1,
     R cos(delta), cos(delta), s sin(delta), theta_lon N, theta_lat N (as
     :func:`contact_forces` and :func:`adhesion_use` form them)."""
+    return (np.ascontiguousarray(params.Jw, dtype=float), *_wheel_law(vehicle, surface))
+
+
+@functools.lru_cache(maxsize=256)
+def _wheel_law(vehicle: Vehicle, surface: Surface) -> tuple[np.ndarray, ...]:
+    """:func:`_law_arrays` after Jw, once per distinct vehicle and floor (immutable values:
+    a run's validity check then forms none of them; our choice of size as the model's
+    packed rows, :mod:`.noslip`). The arrays are shared, never written (the compiled
+    passes only read them; not flagged read-only, which would make them another compiled
+    specialisation)."""
     delta = vehicle.roller_angles_rad
     cos_d = np.cos(delta)
     normal = vehicle.loads_N
     return tuple(
         np.ascontiguousarray(a, dtype=float)  # one compiled specialisation
         for a in (
-            params.Jw,
             vehicle.spin_inertias_kgm2,
             vehicle.radii_m * cos_d,
             cos_d,
@@ -492,6 +502,12 @@ def _screen_pass(p, law, k, states, torques, held, vector, block_bound, sample_b
     n = states.shape[0]
     w = np.zeros(_W_ROWS * _LANES)
     out = np.zeros(_O_ROWS * _LANES)
+    sp = data_pointer(states)
+    tp = data_pointer(torques)
+    hp = data_pointer(held)
+    wp = data_pointer(w)
+    op = data_pointer(out)
+    L = nb.uint64(_LANES)
     c = np.empty(_C_SIZE)
     slot = np.zeros(4, dtype=np.int64)
     keep = sample_bound.shape[0] > 0
@@ -505,14 +521,18 @@ def _screen_pass(p, law, k, states, torques, held, vector, block_bound, sample_b
         if rest != loaded:
             s = _screen_slots(p, rest, law, k, c, slot) if vector else -1
             loaded = rest
-        if s >= 0:
-            for j in range(m):
-                w[_W_VX * _LANES + j] = states[lo + j, 3]
-                w[_W_VY * _LANES + j] = states[lo + j, 4]
-                w[_W_OM * _LANES + j] = states[lo + j, 5]
-                for i in range(4):
-                    w[(_W_M + i) * _LANES + j] = torques[lo + j, i]
-                w[_W_HELD * _LANES + j] = 1.0 if held[lo + j] else 0.0
+        if s >= 0:  # the block's samples by rows (pointers, unsigned: no wraparound test)
+            for j in range(nb.uint64(0), nb.uint64(m)):
+                n6 = nb.uint64(6) * (nb.uint64(lo) + j)
+                n4 = nb.uint64(4) * (nb.uint64(lo) + j)
+                wp[_W_VX * L + j] = sp[n6 + 3]
+                wp[_W_VY * L + j] = sp[n6 + 4]
+                wp[_W_OM * L + j] = sp[n6 + 5]
+                wp[_W_M * L + j] = tp[n4]
+                wp[(_W_M + 1) * L + j] = tp[n4 + 1]
+                wp[(_W_M + 2) * L + j] = tp[n4 + 2]
+                wp[(_W_M + 3) * L + j] = tp[n4 + 3]
+                wp[_W_HELD * L + j] = 1.0 if hp[nb.uint64(lo) + j] else 0.0
             r0 = nb.uint64(_W_M + slot[0])  # the rows of the slots' torques
             r1 = nb.uint64(_W_M + slot[1])
             r2 = nb.uint64(_W_M + slot[2])
@@ -524,22 +544,24 @@ def _screen_pass(p, law, k, states, torques, held, vector, block_bound, sample_b
             else:
                 _lanes(2, m, c, w, out, r0, r1, r2, r3)
         x = -math.inf
-        for j in range(m):
-            if s >= 0 and out[_O_OK * _LANES + j] != 0.0:
-                x = max(x, out[_O_MAX * _LANES + j])
+        for j in range(nb.uint64(0), nb.uint64(m)):
+            nj = lo + nb.int64(j)  # the sample
+            if s >= 0 and op[_O_OK * L + j] != 0.0:
+                y = op[_O_MAX * L + j]
+                x = y if y > x else x  # (no NaN: a NaN bound is +inf)
                 decided += 1
                 if keep:
                     for kk in range(4):
-                        sample_bound[lo + j, slot[kk]] = out[(_O_BOUND + kk) * _LANES + j]
+                        sample_bound[nj, slot[kk]] = op[(_O_BOUND + kk) * L + j]
                 continue
-            s0, s1, s2, s3 = _sample_spins(p, law, states, torques, held, lo + j)
+            s0, s1, s2, s3 = _sample_spins(p, law, states, torques, held, nj)
             b0, b1, b2, b3 = _bound(s0, k[0]), _bound(s1, k[1]), _bound(s2, k[2]), _bound(s3, k[3])
             x = max(x, b0, b1, b2, b3)
             if keep:
-                sample_bound[lo + j, 0] = b0
-                sample_bound[lo + j, 1] = b1
-                sample_bound[lo + j, 2] = b2
-                sample_bound[lo + j, 3] = b3
+                sample_bound[nj, 0] = b0
+                sample_bound[nj, 1] = b1
+                sample_bound[nj, 2] = b2
+                sample_bound[nj, 3] = b3
         block_bound[b] = x
     return decided
 
