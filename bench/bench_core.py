@@ -5,8 +5,9 @@ Measured in one run, beside scipy's ``solve_ivp`` as the baseline:
 * one vehicle, 20 s at dt = 1 ms (20,000 RK4 steps), after warm-up: simulated seconds per
   wall second of the bare kernel (``mecanum.dynamics.integrate.run_batch``) and of the full
   ``simulate()`` call (model set-up, integration, the result and its validity check; the
-  derived signals are made when first read), the two called alternately; target >= 5,000
-  end to end (issue 15);
+  derived signals are made when first read), the two called alternately with the same
+  call without its validity check (the check's share); target >= 5,000 end to end
+  (issue 15);
 * a batch of 10,000 vehicles (roller angles 30..60 deg, unequal torques): vehicle-steps per
   second of the kernel and of ``simulate_batch`` (lazy per-vehicle results); target >= 2e7 on a
   2-core machine;
@@ -111,17 +112,22 @@ def bench_single(veh, surf) -> dict:
     def full():
         simulate(veh, surf, TORQUES, DURATION_S, DT_S)
 
+    def unchecked():  # the same call without its validity check: the check's share
+        simulate(veh, surf, TORQUES, DURATION_S, DT_S, check_validity=False)
+
     kernel()
     full()  # warm-up (compiled code loaded)
+    unchecked()
     # interleaved, so that the kernel and the whole call see the same machine load
-    k_times, f_times = [], []
+    k_times, f_times, u_times = [], [], []
     for _ in range(SINGLE_REPEATS):
-        for fn, times in ((kernel, k_times), (full, f_times)):
+        for fn, times in ((kernel, k_times), (full, f_times), (unchecked, u_times)):
             t0 = time.perf_counter()
             fn()
             times.append(time.perf_counter() - t0)
     k_best, k_med = min(k_times), statistics.median(k_times)
     f_best, f_med = min(f_times), statistics.median(f_times)
+    u_med = statistics.median(u_times)
     return {
         "steps": n_steps,
         "repeats": SINGLE_REPEATS,
@@ -130,6 +136,9 @@ def bench_single(veh, surf) -> dict:
         # the whole call's cost beyond the kernel: set-up, the result object, the validity
         # check
         "simulate_beyond_kernel_s": f_med - k_med,
+        # of which the validity check (medians of the call with and without it)
+        "simulate_validity_check_s": f_med - u_med,
+        "simulate_unchecked_wall_s": {"best": min(u_times), "median": u_med},
         "kernel_sim_s_per_wall_s": DURATION_S / k_med,
         "simulate_sim_s_per_wall_s": DURATION_S / f_med,
         "kernel_steps_per_s": n_steps / k_med,
@@ -301,7 +310,8 @@ def _print_table(res: dict) -> None:
             "single 20 s @ 1 ms: simulate()",
             f"{s['simulate_sim_s_per_wall_s']:,.0f} sim-s/s",
             f"{s['simulate_sim_s_per_wall_s'] / s['kernel_sim_s_per_wall_s']:.2f}x (beyond the "
-            f"kernel {s['simulate_beyond_kernel_s'] * 1e3:.2f} ms per call, medians of "
+            f"kernel {s['simulate_beyond_kernel_s'] * 1e3:.2f} ms per call, of which the "
+            f"validity check {s['simulate_validity_check_s'] * 1e3:.2f} ms; medians of "
             f"{s['repeats']} alternating calls)",
         ),
     ]
