@@ -20,8 +20,8 @@ def register(app: typer.Typer) -> None:
             typer.Option(
                 help="Quick look: 3 roller angles on concrete, a 10 s tracking run, only the "
                 "paper's figures, no wheel-slip or MuJoCo section (measured on 2 cores: about "
-                "a third of the full run's time warm; cold, when both pay the one-time "
-                "compilation, about 0.4-0.5: compiling the dynamics and controller kernels, "
+                "a quarter of the full run's time warm; cold, when both pay the one-time "
+                "compilation, about 0.4: compiling the dynamics and controller kernels, "
                 "which every section needs, bounds it)."
             ),
         ] = False,
