@@ -8,6 +8,8 @@ import subprocess
 import sys
 
 NOTICE = "compiling the dynamics kernels"
+#: simulate() checks adhesion by default: its first call compiles that check too (~20 s)
+VALIDITY_NOTICE = "compiling the adhesion validity check"
 
 _RUN = (
     "import mecanum as mc; "
@@ -27,4 +29,6 @@ def test_notice_once_in_a_cold_environment_and_never_after(tmp_path):
     first = _run(tmp_path)
     second = _run(tmp_path)
     assert first.count(NOTICE) == 1, first
-    assert NOTICE not in second, second
+    assert first.count(VALIDITY_NOTICE) == 1, first
+    assert first.index(NOTICE) < first.index(VALIDITY_NOTICE)  # in the order they compile
+    assert NOTICE not in second and VALIDITY_NOTICE not in second, second

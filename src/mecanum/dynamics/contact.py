@@ -36,6 +36,7 @@ import numpy as np
 from ..surface import Surface
 from ..vehicle import Vehicle
 from . import kernel as K
+from .integrate import announce_compile
 from .layout import PackedRow
 from .pointers import data_pointer
 from .resistance import rolling_moment
@@ -680,6 +681,7 @@ def adhesion_extent(
     """(max adhesion use, index of the first sample where it exceeds 1, or None) of the
     run :func:`derived_signals` describes, without its arrays: what a run's validity
     check needs (the arrays are made when a signal is first read)."""
+    announce_compile("validity", _extent_pass)
     top, first = _extent_pass(*_pass_inputs(states, torques, stuck, params, vehicle, surface))
     return float(top), (None if first < 0 else int(first))
 

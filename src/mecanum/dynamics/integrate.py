@@ -30,9 +30,16 @@ THREADED_MIN_BATCH = 32
 MAX_EVENT_HOPS = 10_000
 
 
-#: Compile time of a cold cache, per kernel family, on a 2-core machine (our measurement,
-#: for the progress line only) [s].
-COMPILE_ESTIMATE_S = {"serial": 10, "threaded": 15, "blocked": 20, "slip": 15}
+#: What each family of compiled functions is called in the progress line, and its compile
+#: time from a cold cache on a 2-core machine [s] (our measurement, for the progress line
+#: only; each family measured first in a fresh cache).
+COMPILE_NOTICE = {
+    "serial": ("the dynamics kernels", 20),
+    "threaded": ("the dynamics kernels", 25),
+    "blocked": ("the dynamics kernels", 85),
+    "slip": ("the dynamics kernels", 15),
+    "validity": ("the adhesion validity check", 20),
+}
 
 _announced: set[str] = set()
 
@@ -57,9 +64,9 @@ def announce_compile(family: str, *dispatchers) -> None:
     if family in _announced or not any(_is_cold(d) for d in dispatchers):
         return
     _announced.add(family)
-    est = COMPILE_ESTIMATE_S.get(family, 20)
+    what, est = COMPILE_NOTICE.get(family, ("the dynamics kernels", 20))
     print(
-        f"mecanum: compiling the dynamics kernels (first use only, ~{est} s)...",
+        f"mecanum: compiling {what} (first use only, ~{est} s)...",
         file=sys.stderr,
         flush=True,
     )
