@@ -29,6 +29,7 @@ from .drive_modes import (
     sustainable_wheel_speed,
 )
 from .dynamics import drive_loop as DL
+from .dynamics.integrate import sample_times
 from .dynamics.registry import get_model
 from .errors import UserInputError, require_positive
 from .kinematics import jacobian
@@ -409,7 +410,7 @@ def simulate_drive(
         c.times_s,
         values,
     )
-    t = np.arange(n_steps // record_every + 1) * dt_s * record_every
+    t = sample_times(n_steps, dt_s, record_every)
     smallest = out["smallest_scale"]
     if smallest < 1.0:
         first = float(t[out["first_scaled"]])

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from .drive import Controller, TorqueSchedule, as_drive
+from .dynamics.integrate import sample_times
 from .dynamics.registry import Prepared, get_model
 from .errors import UserInputError, require_positive
 from .limits import batch_bytes_per_row, check_api_memory, trajectory_bytes_per_row
@@ -64,18 +65,6 @@ def validate_run(duration_s: float, dt_s: float, record_every: int) -> int:
     if record_every < 1 or n_steps % record_every:
         raise UserInputError("record_every", record_every, f"a divisor of the {n_steps} steps")
     return n_steps
-
-
-def _sample_times(n_steps: int, dt_s: float, record_every: int) -> np.ndarray:
-    """The recorded sample times [s] of a run of ``n_steps`` steps of ``dt_s`` keeping every
-    ``record_every``-th: (j dt) k for j = 0 .. n_steps // k, in one array (the products
-    in place: a long run's temporaries cost more than the arithmetic), bitwise
-    ``np.arange(n) * dt * k``."""
-    t = np.arange(n_steps // record_every + 1, dtype=float)
-    t *= dt_s
-    if record_every != 1:  # x * 1 is x: no pass
-        t *= record_every
-    return t
 
 
 def _check_memory(rows: int, per_row: int, duration_s: float) -> None:
@@ -238,7 +227,7 @@ def simulate(
     prep = spec.prepare(vehicle, surface, dt_s, slope_angle_rad, **model_options)
     params = prep.params.row
     s0 = _model_state(spec, prep.vehicle, _initial_state(initial, 1))
-    t = _sample_times(n_steps, dt_s, record_every)
+    t = sample_times(n_steps, dt_s, record_every)
     meta = {"slope_angle_rad": slope_angle_rad, **model_options}
     if isinstance(drive, TorqueSchedule):
         if drive.batch_size != 1:
@@ -381,7 +370,7 @@ def simulate_batch(
     )
     _check_memory((n_steps // record_every + 1) * n, per_row, duration_s)
     s0 = _initial_state(initial, n)
-    t = _sample_times(n_steps, dt_s, record_every)
+    t = sample_times(n_steps, dt_s, record_every)
     n_rec = t.size
     drive = as_drive(drive)
     model_arr = np.array(models, dtype=object)

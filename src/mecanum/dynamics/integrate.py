@@ -72,6 +72,19 @@ def announce_compile(family: str, *dispatchers) -> None:
     )
 
 
+def sample_times(n_steps: int, dt_s: float, record_every: int) -> np.ndarray:
+    """The recorded sample times [s] of a fixed-step run of ``n_steps`` steps of ``dt_s``
+    keeping every ``record_every``-th: (j dt) k for j = 0 .. n_steps // k, in one array
+    (the products in place: a long run's temporaries cost more than the arithmetic),
+    bitwise ``np.arange(n) * dt * k``. Every fixed-step run's times (:func:`run_batch`'s
+    callers, the drive-train and tracking loops, the slip model)."""
+    t = np.arange(n_steps // record_every + 1, dtype=float)
+    t *= dt_s
+    if record_every != 1:  # x * 1 is x: no pass
+        t *= record_every
+    return t
+
+
 def call_batch_kernel(
     fn: Callable[..., None],
     state0: np.ndarray,

@@ -38,6 +38,7 @@ from ..drive import TorqueSchedule
 from ..errors import UserInputError, require_positive
 from ..surface import Surface
 from ..vehicle import Vehicle
+from .integrate import sample_times
 from .kernel import torque_at_side
 from .slip_kernel import WHEEL_TERMS, outputs_kernel, run_slip_batch, slip_deriv, wheel_terms
 from .slip_params import (
@@ -278,7 +279,7 @@ def simulate_slip(
         )
     params = pack_slip(vehicle, surface, dt_s, losses, law=law)
     s0 = initial_slip_state(vehicle, initial)
-    t = np.arange(n_steps // record_every + 1) * dt_s * record_every
+    t = sample_times(n_steps, dt_s, record_every)
     torques = schedule.at(t)[0]
     wt = np.empty((4, WHEEL_TERMS))
     wheel_terms(s0, np.array(torques[0]), params, wt)  # writeable: one specialisation

@@ -16,6 +16,7 @@ import numpy as np
 from ..control import trajectories as tr
 from ..control.fuzzy_system import FuzzySystem
 from ..control.paper_controller import PaperControllerDesign
+from ..dynamics.integrate import sample_times
 from ..errors import UserInputError
 from ..simulate import Trajectory, build_trajectory, prepare, simulate, validate_run
 from ..surface import Surface
@@ -195,7 +196,7 @@ class CompiledRun:
         self.states = np.empty((n_rec, 6))
         self.torques = np.empty((n_rec, 4))
         self.stuck = np.zeros(n_rec, dtype=np.bool_)
-        self.t = np.arange(n_rec) * dt_s * record_every
+        self.t = sample_times(self.n_steps, dt_s, record_every)
 
     def set_controller(self, controller: TrackingController) -> None:
         """Swap the controller (e.g. new gains) without re-preparing the vehicle."""
