@@ -106,10 +106,15 @@ class Trajectory:
         validity check, :func:`mecanum.simulate`, then costs no derived signals)."""
         fn = self.model_spec.adhesion_extent
         if fn is None or "_derived" in self.__dict__:
-            use = self.adhesion_use
-            over = np.any(use > 1.0, axis=1)
-            return float(np.max(use)), (int(np.argmax(over)) if np.any(over) else None)
+            return self._signals_extent()
         return fn(self._states, self.torques, self.stuck, self.params, self.vehicle, self.surface)
+
+    def _signals_extent(self) -> tuple[float, int | None]:
+        """(max adhesion use, first sample above 1 or None) from the derived signals
+        (computed now if they were not)."""
+        use = self.adhesion_use
+        over = np.any(use > 1.0, axis=1)
+        return float(np.max(use)), (int(np.argmax(over)) if np.any(over) else None)
 
     @property
     def accel(self) -> np.ndarray:
@@ -355,7 +360,7 @@ class Trajectory:
             }
         return out
 
-    def validity(self, adhesion: bool = True) -> dict[str, Any]:
+    def validity(self, adhesion: bool = True, from_signals: bool = False) -> dict[str, Any]:
         """Where the run's physics holds (issue warnings with :func:`warn_validity`).
 
         * ``adhesion_exceeded_from_s``: the first time a wheel demands more than its
@@ -370,13 +375,17 @@ class Trajectory:
         what :func:`mecanum.simulate` uses for its warnings (the contact forces of a slip
         run cost more than integrating it; they are computed when first read). A no-slip
         model's adhesion figures come from its ``adhesion_extent`` pass, which makes none
-        of the derived arrays either (the same numbers, bitwise).
+        of the derived arrays either (the same numbers, bitwise). ``from_signals``: take
+        them from the derived signals instead (computing those if they were not), for a
+        caller that needs the signals anyway or has not compiled that pass.
         """
         t = self.t
         no_slip = self.model_spec.no_slip
         exceeded = None
+        extent = None
         if no_slip:  # a model with wheel slip bounds the force itself
-            first = self._adhesion_extent[1]
+            extent = self._signals_extent() if from_signals else self._adhesion_extent
+            first = extent[1]
             exceeded = None if first is None else float(t[first])
         stalled = None
         held = self.stuck
@@ -385,9 +394,7 @@ class Trajectory:
             stalled = float(t[moving[-1] + 1]) if moving.size else float(t[0])
         out: dict[str, Any] = {"model": self.model}
         if no_slip or adhesion:
-            out["max_adhesion_use"] = (
-                self._adhesion_extent[0] if no_slip else float(np.max(self.adhesion_use))
-            )
+            out["max_adhesion_use"] = extent[0] if no_slip else float(np.max(self.adhesion_use))
         return {
             **out,
             "adhesion_exceeded_from_s": exceeded,

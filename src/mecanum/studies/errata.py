@@ -672,8 +672,7 @@ def erratum_7(
             # simulate()'s validity warnings from the derived signals (the same numbers,
             # bitwise, as its adhesion-extent pass, a kernel of its own that a quick report
             # then need not compile: about 13 CPU-s; 2,501 samples per run here)
-            tr.adhesion_use  # noqa: B018 - the access computes the derived signals
-            warn_validity(tr.validity(adhesion=False))
+            warn_validity(tr.validity(adhesion=False, from_signals=True))
             t = tr.t
             rows.append(
                 {

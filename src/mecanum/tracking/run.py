@@ -121,7 +121,7 @@ def track(
         # derived signals: the same numbers (bitwise) as the adhesion-extent pass that
         # simulate() would run, a compiled kernel of its own (about 13 CPU-s to compile)
         # that a quick report then needs nowhere
-        warn_validity(traj.validity(adhesion=False), stacklevel=2)
+        warn_validity(traj.validity(adhesion=False, from_signals=True), stacklevel=2)
     clip = (
         {n: int(c) for n, c in zip(system.input_names, counts)}
         if controller.kind == "fuzzy"
