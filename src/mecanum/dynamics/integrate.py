@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 
@@ -54,6 +55,26 @@ def _is_cold(dispatcher) -> bool:
             return False
         return not dispatcher._cache._cache_file._load_index()
     except Exception:  # noqa: BLE001 - a progress line must never break a run
+        return False
+
+
+def compiled_for(dispatcher, *args) -> bool:
+    """True if calling a numba ``cache=True`` dispatcher with ``args`` would not compile:
+    this process has compiled or loaded it for their types, or numba's on-disk cache holds
+    it for them (the index entry numba itself looks up, for the same argument types, source
+    stamp, machine and numba version, and the data file it names: numba writes the index
+    before the data, both by atomic renames, so a half-written entry counts as absent).
+    False if numba's internals differ from what this expects (as :func:`_is_cold`, the
+    one other reader of them)."""
+    try:
+        sig = tuple(dispatcher.typeof_pyval(a) for a in args)
+        if sig in dispatcher.overloads:
+            return True
+        cache = dispatcher._cache
+        index = cache._cache_file
+        name = index._load_index().get(cache._index_key(sig, dispatcher.targetctx.codegen()))
+        return name is not None and Path(index._data_path(name)).is_file()
+    except Exception:  # noqa: BLE001 - only a choice between paths of equal results
         return False
 
 

@@ -5,7 +5,6 @@ update), :func:`run_compiled` (the whole run in one call) and :func:`run_compile
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numba as nb
 import numpy as np
@@ -14,6 +13,7 @@ from ..control import trajectories as tr
 from ..control.fuzzy_kernel import evaluate_flat
 from ..control.pid import pid_law
 from ..dynamics import kernel as K
+from ..dynamics.integrate import compiled_for
 from .spec import (
     CP_BASE,
     CP_DIST,
@@ -216,20 +216,8 @@ def run_compiled(
 
 
 def run_compiled_ready(*args) -> bool:
-    """True if calling :func:`run_compiled` with ``args`` would not compile: this process
-    has compiled or loaded it for their types, or numba's on-disk cache holds it for them
-    (the index entry numba itself looks up, for the same argument types, source stamp,
-    machine and numba version, and the data file it names: numba writes the index before
-    the data, both by atomic renames, so a half-written entry counts as absent). False if
-    numba's internals differ from what this expects (the caller then takes a path that
-    compiles nothing new, :func:`mecanum.tracking.track` with ``engine="auto"``)."""
-    try:
-        sig = tuple(run_compiled.typeof_pyval(a) for a in args)
-        if sig in run_compiled.overloads:
-            return True
-        cache = run_compiled._cache
-        index = cache._cache_file
-        name = index._load_index().get(cache._index_key(sig, run_compiled.targetctx.codegen()))
-        return name is not None and Path(index._data_path(name)).is_file()
-    except Exception:  # noqa: BLE001 - only a choice between two engines of equal results
-        return False
+    """True if calling :func:`run_compiled` with ``args`` would not compile (in this
+    process or from numba's on-disk cache: :func:`~mecanum.dynamics.integrate.compiled_for`);
+    False when unsure (the caller then takes a path that compiles nothing new,
+    :func:`mecanum.tracking.track` with ``engine="auto"``)."""
+    return compiled_for(run_compiled, *args)
