@@ -273,8 +273,8 @@ def _screen_factors(r_cos, cos_d, s_sin_d, lim_lon, lim_lat):
 # is one of three compiled loops (s = 0, 1, 2) with s a constant in it; a block of three
 # stuck wheels (one wheel rolling: rare but for a moment before rest) takes the scalar pass
 # (our choice: each loop costs 1.5-2 s of a cold cache's compilation). It leaves out the
-# holding moments'
-# products with the zero rolling speeds of the wheels outside S (X_S r with r_j = 0 there):
+# holding moments' products with the zero rolling speeds of the wheels outside S (X_S r
+# with r_j = 0 there):
 # adding a product x * 0.0 (x finite) changes a sum at most in the sign of a zero result,
 # such a sign changes no non-zero result of +, - or * after it, and the bound squares the
 # spin balance: the bounds are bitwise those of the scalar pass (tested, lane by lane).
