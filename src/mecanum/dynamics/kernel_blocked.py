@@ -73,6 +73,8 @@ _OC = 6
 _OSN = 7
 _OFLAG = 8  # 1.0: the scalar kernel redoes the vehicle's step
 _OROWS = 9
+#: Rows of G, the drive terms B M + a_ext at t, t + dt/2, t + dt (3 rows each).
+_GROWS = 9
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True, fastmath=True)
@@ -198,7 +200,8 @@ def _code(Q, W, i, vx, vy, om):
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True, fastmath=True)
 def _g(Q, W, i, row):
     """B M + a_ext of vehicle i of the block, M the four torques in rows row .. row + 3 of
-    the working buffer (_RMA, _RMB, _RMC: at t, t + dt/2, t + dt)."""
+    the working buffer (_RMA, _RMB, _RMC: at t, t + dt/2, t + dt); :func:`_drive_terms`
+    stores it for the steps."""
     m0 = W[_at(row, i)]
     m1 = W[_at(row + 1, i)]
     m2 = W[_at(row + 2, i)]
@@ -229,7 +232,35 @@ def _g(Q, W, i, row):
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True, fastmath=True)
-def _vector_step(i0, n, dt, Q, W, O):
+def _drive_terms(n, Q, W, G):
+    """The drive terms g = B M + a_ext of the block's first n slots at t, t + dt/2 and
+    t + dt (torque rows _RMA, _RMB, _RMC of W) into rows 0-2, 3-5, 6-8 of G. Computed once
+    per change of the torques (every step for a time-varying schedule, once for constant
+    torques), not in each of the step's stages: the steps read them (about 10 % of the
+    plain step's instructions were this product)."""
+    for i in range(nb.uint64(n)):  # unsigned: see _at
+        g0, g1, g2 = _g(Q, W, i, _RMA)
+        G[_at(0, i)] = g0
+        G[_at(1, i)] = g1
+        G[_at(2, i)] = g2
+        g0, g1, g2 = _g(Q, W, i, _RMB)
+        G[_at(3, i)] = g0
+        G[_at(4, i)] = g1
+        G[_at(5, i)] = g2
+        g0, g1, g2 = _g(Q, W, i, _RMC)
+        G[_at(6, i)] = g0
+        G[_at(7, i)] = g1
+        G[_at(8, i)] = g2
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True, fastmath=True)
+def _g_at(G, i, k):
+    """The stored drive term of slot i at the step's time k (0: t, 1: t + dt/2, 2: t + dt)."""
+    return G[_at(3 * k, i)], G[_at(3 * k + 1, i)], G[_at(3 * k + 2, i)]
+
+
+@nb.njit(cache=True, error_model="numpy", nogil=True, fastmath=True)
+def _vector_step(i0, n, dt, Q, W, G, O):
     """One RK4 step of the vehicles in slots i0..n-1 of a block: parameters Q, state,
     heading cos/sin and torques at t, t + dt/2, t + dt in W (rows _RS.., see there); the new
     state, cos/sin and the flag (1.0 where the vector path does not apply: the caller redoes
@@ -243,11 +274,11 @@ def _vector_step(i0, n, dt, Q, W, O):
         om = W[_at((_RS + 5), i)]
         c0 = W[_at(_RC, i)]
         s0 = W[_at(_RSN, i)]
-        g0, g1, g2 = _g(Q, W, i, _RMA)
+        g0, g1, g2 = _g_at(G, i, 0)
         a3, a4, a5, ua, ka = _acc(Q, W, i, vx, vy, om, g0, g1, g2)
         a0 = vx * c0 - vy * s0
         a1 = vx * s0 + vy * c0
-        g0, g1, g2 = _g(Q, W, i, _RMB)
+        g0, g1, g2 = _g_at(G, i, 1)
         bvx = vx + h * a3
         bvy = vy + h * a4
         bom = om + h * a5
@@ -262,7 +293,7 @@ def _vector_step(i0, n, dt, Q, W, O):
         c3, c4, c5, uc, kc = _acc(Q, W, i, cvx, cvy, com, g0, g1, g2)
         cx0 = cvx * cc - cvy * sc
         cx1 = cvx * sc + cvy * cc
-        g0, g1, g2 = _g(Q, W, i, _RMC)
+        g0, g1, g2 = _g_at(G, i, 2)
         dvx = vx + dt * c3
         dvy = vy + dt * c4
         dom = om + dt * c5
@@ -339,7 +370,7 @@ def _margin(Q, W, i, a0, a1, a2):
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True, fastmath=True)
-def _vector_step_held(i0, n, dt, Q, W, O):
+def _vector_step_held(i0, n, dt, Q, W, G, O):
     """:func:`_vector_step` for the vehicles of a block that have wheels held at rest (or
     take the scalar kernel always: MODE -1; the caller keeps them in the block's last
     slots, i0..n-1): each vehicle steps in its mode (stuck set W[_at(_RMODE, i)], tables
@@ -355,13 +386,13 @@ def _vector_step_held(i0, n, dt, Q, W, O):
         om = W[_at((_RS + 5), i)]
         c0 = W[_at(_RC, i)]
         s0 = W[_at(_RSN, i)]
-        g0, g1, g2 = _g(Q, W, i, _RMA)
+        g0, g1, g2 = _g_at(G, i, 0)
         f0, f1, f2, ua, ka, ra = _acc_held(Q, W, i, vx, vy, om, g0, g1, g2)
         ma = _margin(Q, W, i, f0, f1, f2)
         a3, a4, a5 = _project(Q, W, i, f0, f1, f2)
         a0 = vx * c0 - vy * s0
         a1 = vx * s0 + vy * c0
-        g0, g1, g2 = _g(Q, W, i, _RMB)
+        g0, g1, g2 = _g_at(G, i, 1)
         bvx = vx + h * a3
         bvy = vy + h * a4
         bom = om + h * a5
@@ -378,7 +409,7 @@ def _vector_step_held(i0, n, dt, Q, W, O):
         c3, c4, c5 = _project(Q, W, i, f0, f1, f2)
         cx0 = cvx * cc - cvy * sc
         cx1 = cvx * sc + cvy * cc
-        g0, g1, g2 = _g(Q, W, i, _RMC)
+        g0, g1, g2 = _g_at(G, i, 2)
         dvx = vx + dt * c3
         dvy = vy + dt * c4
         dom = om + dt * c5
@@ -453,11 +484,13 @@ def _torques_block(t, knot_t, knot_m, lo, perm, n, left, M):
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
-def _swap(a, b, W2, P, perm, held):
-    """Exchange the vehicles of slots a and b of a block: their working set, parameters,
-    vehicle offset and held flag."""
+def _swap(a, b, W2, G2, P, perm, held):
+    """Exchange the vehicles of slots a and b of a block: their working set, drive terms,
+    parameters, vehicle offset and held flag."""
     for r in range(W2.shape[0]):
         W2[r, a], W2[r, b] = W2[r, b], W2[r, a]
+    for r in range(G2.shape[0]):
+        G2[r, a], G2[r, b] = G2[r, b], G2[r, a]
     for r in range(P.shape[0]):
         P[r, a], P[r, b] = P[r, b], P[r, a]
     perm[a], perm[b] = perm[b], perm[a]
@@ -465,7 +498,7 @@ def _swap(a, b, W2, P, perm, held):
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
-def _partition(MODE, n, W2, P, perm, held):
+def _partition(MODE, n, W2, G2, P, perm, held):
     """Reorder the block's slots so that the vehicles with every wheel rolling (MODE 0)
     come first; returns their number. The rest (a stuck set loaded, or MODE -1) step with
     :func:`_vector_step_held`, which costs about twice the plain loop: in a block of 64
@@ -480,7 +513,7 @@ def _partition(MODE, n, W2, P, perm, held):
             b -= 1
         if a >= b:
             return a
-        _swap(a, b, W2, P, perm, held)
+        _swap(a, b, W2, G2, P, perm, held)
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
@@ -499,6 +532,8 @@ def _run_block(lo, hi, state0, t0, dt, n_steps, record_every, knot_t, knot_m, pa
     MA = W2[_RMA:_RMB]
     MB = W2[_RMB:_RMC]
     MC = W2[_RMC:_RSK]
+    G = np.zeros(_GROWS * BLOCK)  # the drive terms (_drive_terms)
+    G2 = G.reshape((_GROWS, BLOCK))
     O = np.zeros(_OROWS * BLOCK)  # the step's results (see _OS..)
     O2 = O.reshape((_OROWS, BLOCK))
     flag = O2[_OFLAG]
@@ -526,10 +561,11 @@ def _run_block(lo, hi, state0, t0, dt, n_steps, record_every, knot_t, knot_m, pa
     _torques_block(t0, knot_t, knot_m, lo, perm, n, right, MA)
     MB[:] = MA
     MC[:] = MA
+    _drive_terms(n, Q, W, G)
     for i in range(n):
         for j in range(6):
             out[0, lo + i, j] = S[j, i]
-    n_roll = _partition(MODE, n, W2, P, perm, held)
+    n_roll = _partition(MODE, n, W2, G2, P, perm, held)
     rec = 1
     count = 0
     redo = np.empty(n, dtype=np.int64)  # this step's slots for the scalar kernel
@@ -539,10 +575,16 @@ def _run_block(lo, hi, state0, t0, dt, n_steps, record_every, knot_t, knot_m, pa
             _torques_block(t, knot_t, knot_m, lo, perm, n, right, MA)
             _torques_block(t + 0.5 * dt, knot_t, knot_m, lo, perm, n, right, MB)
             _torques_block(t + dt, knot_t, knot_m, lo, perm, n, left, MC)
-        if n_roll > 0:
-            _vector_step(0, n_roll, dt, Q, W, O)
-        if n_roll < n:  # vehicles with a wheel at rest: the held modes' loop
-            _vector_step_held(n_roll, n, dt, Q, W, O)
+            _drive_terms(n, Q, W, G)
+        # the plain loop over whole vectors of 4 only: its up to 3 last vehicles join the
+        # held loop, which steps a vehicle with no wheel at rest exactly as the plain one
+        # does (MODE 0: no stuck wheel, P_S = I, H_S = 0), so that neither loop ends in a
+        # scalar remainder (a vehicle there costs about 3 in the vector loop)
+        n_plain = n_roll - n_roll % 4 if n_roll < n else n_roll
+        if n_plain > 0:
+            _vector_step(0, n_plain, dt, Q, W, G, O)
+        if n_plain < n:  # vehicles with a wheel at rest: the held modes' loop
+            _vector_step_held(n_plain, n, dt, Q, W, G, O)
         n_redo = 0
         for i in range(n):
             if flag[i] > 0.5:
@@ -584,7 +626,7 @@ def _run_block(lo, hi, state0, t0, dt, n_steps, record_every, knot_t, knot_m, pa
         for r in range(n_redo):
             held[redo[r]] = False
         if n_redo:  # a mode changed only here: the slots reordered after the records
-            n_roll = _partition(MODE, n, W2, P, perm, held)
+            n_roll = _partition(MODE, n, W2, G2, P, perm, held)
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy", nogil=True)
