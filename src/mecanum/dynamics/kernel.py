@@ -30,10 +30,11 @@ release the wheel with the largest |h_i| / b_i, rolling away in the direction of
 Events. Within a step the mode (S, and the Coulomb sign of every other wheel) is fixed, so
 the right-hand side is smooth. After the step the kernel checks whether a rolling wheel
 crossed zero speed or a stuck wheel's bounds stopped holding; if so it locates the event
-inside the step by bisection on the step length (:data:`BISECTIONS` halvings: the event
-time to ~1e-15 of the step), integrates to it, re-solves the mode there and continues with
-the rest of the step. A vehicle with all four wheels stuck is at rest (JR has rank 3) and
-is held exactly.
+inside the step (:func:`_locate`: a safeguarded regula falsi on the step length, to the
+resolution of :data:`BISECTIONS` halvings, ~1e-15 of the step), integrates to it (moved on
+past a rounding-level disagreement by :func:`_past_event`), re-solves the mode there and
+continues with the rest of the step. A vehicle with all four wheels stuck is at rest (JR
+has rank 3) and is held exactly.
 
 The common step (:func:`_step_one_mode`) skips the mode solve and the bisection: when every
 wheel rolls, or the wheels at rest form a set S with G_SS of full rank whose margin is met,
@@ -87,7 +88,8 @@ STATE_DIM = 6
 #: A wheel whose rolling speed is at most this is not rolling [m/s] (our choice: far below
 #: any physical speed, far above the rounding of a stuck wheel's speed, ~1e-16 m/s).
 VZERO = 1e-10
-#: Halvings of the step length when locating an event (2^-50 of the step; our choice).
+#: An event is located to 2^-BISECTIONS of the step (the resolution of this many halvings;
+#: our choice), by :func:`_locate`.
 BISECTIONS = 50
 #: At most this many events inside one step; beyond, the step is accepted as it is
 #: (a guard against an endless chain of events; our choice).
@@ -527,6 +529,32 @@ def _event(p, vx, vy, om, t_end, sched, k, smask, cand, s0, s1, s2, s3):
     return _bounded(p, smask, h0, h1, h2, h3)[4] < 0.0
 
 
+@nb.njit(cache=True, error_model="numpy", nogil=True)
+def _event_value(p, vx, vy, om, t_end, sched, k, smask, cand, s0, s1, s2, s3):
+    """A continuous function of the end state whose sign is :func:`_event`'s test: the
+    smallest of the rolling wheels' signed speeds (plus VZERO for a wheel that started at
+    rest) and the stuck wheels' holding margin; negative where the mode stopped holding.
+    Only chooses where :func:`_step_events` probes next (the decision is always
+    :func:`_event`'s), so mixing m/s and N m in the minimum does no harm."""
+    f = 1e300
+    for i in range(4):
+        if (smask >> i) & 1 == 0:
+            sv = _sel(i, s0, s1, s2, s3) * _v(p, i, vx, vy, om)
+            g = sv + VZERO if (cand >> i) & 1 else sv
+            f = g if g < f else f
+    if smask == 0:
+        return f
+    m0, m1, m2, m3 = _torques4_side(t_end, sched, k, True)
+    bm0, bm1, bm2 = _drive(p, m0, m1, m2, m3)
+    a0, a1, a2 = _afree(p, vx, vy, om, bm0, bm1, bm2, smask, s0, s1, s2, s3)
+    if p[SM0 + smask] > 0.5:
+        mg = _margin_simple(p, smask, a0, a1, a2)
+    else:
+        h0, h1, h2, h3 = _hold(p, smask, a0, a1, a2)
+        mg = _bounded(p, smask, h0, h1, h2, h3)[4]
+    return mg if mg < f else f
+
+
 #: :func:`_sub_mode` inlined into the hot path (the general path calls the plain one).
 _sub_mode_inline = nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)(
     _sub_mode.py_func
@@ -605,9 +633,98 @@ def rk4_step_events(s, t, dt, knot_t, knot_m, k, p, out):
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
+def _locate(p, x, y, ps, vx, vy, om, tc, rem, nx, sched, k, smask, cand, s0, s1, s2, s3):
+    """The step length in (0, rem] at which the mode of the state (x .. om) at tc stops
+    holding, to within tol = rem * 2^-BISECTIONS (the resolution of BISECTIONS halvings of
+    the step, which this replaces); nx is the state after the whole rem, where the event
+    holds. Every probe is a step of the mode, and which side of the event it lies on is
+    always :func:`_event`'s decision.
+
+    The bracket [lo, hi] (event false at lo, true at hi) shrinks by regula falsi on
+    :func:`_event_value`, with the Illinois modification (an end that stays twice gets
+    half its weight) and a halving after every probe that did not halve the bracket, so
+    that it narrows at least as fast as bisection every second probe: about 6-10 probes
+    where the event function is smooth, instead of BISECTIONS (the event steps were a fifth
+    of the blocked kernel's time on the benchmark batch). Returns hi.
+    """
+    tol = rem * 2.0**-BISECTIONS
+    lo = 0.0
+    hi = rem
+    f_lo = _event_value(p, vx, vy, om, tc, sched, k, smask, cand, s0, s1, s2, s3)
+    f_hi = _event_value(p, nx[3], nx[4], nx[5], tc + rem, sched, k, smask, cand, s0, s1, s2, s3)
+    moved = 0  # the end the last probe moved: +1 hi, -1 lo
+    halve = False
+    for _ in range(2 * BISECTIONS):
+        width = hi - lo
+        if width <= tol:
+            break
+        if not halve and f_lo > 0.0 and f_hi < 0.0:  # finite, of opposite signs
+            mid = lo + width * (f_lo / (f_lo - f_hi))
+        else:
+            mid = 0.5 * (lo + hi)
+        if mid <= lo or mid >= hi:
+            mid = 0.5 * (lo + hi)
+            if mid <= lo or mid >= hi:
+                return hi
+        ym = _sub(p, x, y, ps, vx, vy, om, tc, mid, sched, k, smask, s0, s1, s2, s3)
+        f_m = _event_value(p, ym[3], ym[4], ym[5], tc + mid, sched, k, smask, cand, s0, s1, s2, s3)
+        if _event(p, ym[3], ym[4], ym[5], tc + mid, sched, k, smask, cand, s0, s1, s2, s3):
+            hi = mid
+            f_hi = f_m if f_m < 0.0 else -1e-300  # the test decides; keep the signs apart
+            if moved == 1:
+                f_lo *= 0.5
+            moved = 1
+        else:
+            lo = mid
+            f_lo = f_m if f_m > 0.0 else 1e-300
+            if moved == -1:
+                f_hi *= 0.5
+            moved = -1
+        halve = hi - lo > 0.5 * width
+    return hi
+
+
+#: :func:`_past_event` moves the end of a located event on by at most 2^PAST_EVENT_DOUBLINGS
+#: resolutions (2^-BISECTIONS of the step), doubling the distance each time (our choice:
+#: ~1e-12 of the step, a thousand times the rounding-level window measured).
+PAST_EVENT_DOUBLINGS = 20
+
+
+@nb.njit(cache=True, error_model="numpy", nogil=True)
+def _past_event(p, x, y, ps, vx, vy, om, tc, rem, hi, sched, k, smask, s0, s1, s2, s3):
+    """The state at the located event (step length hi from tc), moved on past it until the
+    mode solved there differs from the mode (smask, signs) the step had; returns that
+    state and its step length as a 7-tuple.
+
+    At a holding-margin event the margin crosses zero with a slope of order 0.04 N m/s
+    while it is computed to ~1e-17 N m, so for ~1e-16 s around the crossing the mode
+    solve (torques from the right at the new time) and :func:`_event` (from the left) can
+    disagree by a rounding error: the mode is solved again unchanged, the event is found
+    again at once, and the step chatters through its MAX_EVENTS and is accepted with the
+    wheel held a whole step too long (seen as 5e-8 m/s in a blocked-kernel test). Moving
+    on by doubling distances (from the located resolution up to 2^PAST_EVENT_DOUBLINGS of
+    it) leaves that window; the cost is a mode solve per event, and the time moved is a
+    rounding error of the event time."""
+    tol = rem * 2.0**-BISECTIONS
+    d = 0.0
+    for j in range(PAST_EVENT_DOUBLINGS + 1):
+        tau = hi + d if hi + d < rem else rem
+        ym = _sub(p, x, y, ps, vx, vy, om, tc, tau, sched, k, smask, s0, s1, s2, s3)
+        if tau >= rem:
+            break
+        m0, m1, m2, m3 = _torques4(tc + tau, sched, k)
+        bm0, bm1, bm2 = _drive(p, m0, m1, m2, m3)
+        nm, _c, n0, n1, n2, n3 = _mode(p, ym[3], ym[4], ym[5], bm0, bm1, bm2)
+        if nm != smask or n0 != s0 or n1 != s1 or n2 != s2 or n3 != s3:
+            break
+        d = tol * 2.0**j
+    return ym[0], ym[1], ym[2], ym[3], ym[4], ym[5], tau
+
+
+@nb.njit(cache=True, error_model="numpy", nogil=True)
 def _step_events(s, t, dt, sched, k, p, out):
     """:func:`rk4_step_events` for a step with an event or a redundant stuck set: solve
-    the mode, step, locate the event by bisection, repeat."""
+    the mode, step, locate the event (:func:`_locate`), repeat."""
     x, y, ps, vx, vy, om = s[0], s[1], s[2], s[3], s[4], s[5]
     t_end = t + dt
     tc = t
@@ -626,21 +743,11 @@ def _step_events(s, t, dt, sched, k, p, out):
         ):
             x, y, ps, vx, vy, om = nx
             break
-        # locate the event: the shortest step after which the mode no longer holds
-        lo = 0.0
-        hi = rem
-        for _ in range(BISECTIONS):
-            mid = 0.5 * (lo + hi)
-            if mid <= lo or mid >= hi:
-                break
-            ym = _sub(p, x, y, ps, vx, vy, om, tc, mid, sched, k, smask, s0, s1, s2, s3)
-            if _event(p, ym[3], ym[4], ym[5], tc + mid, sched, k, smask, cand, s0, s1, s2, s3):
-                hi = mid
-            else:
-                lo = mid
-        x, y, ps, vx, vy, om = _sub(
-            p, x, y, ps, vx, vy, om, tc, hi, sched, k, smask, s0, s1, s2, s3
-        )
+        # locate the event: the shortest step after which the mode no longer holds, to
+        # within rem * 2^-BISECTIONS (where BISECTIONS halvings would end); see _locate
+        hi = _locate(p, x, y, ps, vx, vy, om, tc, rem, nx, sched, k, smask, cand, s0, s1, s2, s3)
+        ym = _past_event(p, x, y, ps, vx, vy, om, tc, rem, hi, sched, k, smask, s0, s1, s2, s3)
+        x, y, ps, vx, vy, om, hi = ym
         n_ev += 1
         tc = tc + hi
         if tc >= t_end:
