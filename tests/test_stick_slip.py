@@ -291,3 +291,39 @@ def test_all_wheels_stuck_is_the_vehicle_at_rest():
     np.testing.assert_array_equal(tr.pose, 0.0)
     s = tr.summary()
     assert s["stalled"] and s["stalled_from_s"] == 0.0
+
+
+def test_event_steps_leave_their_mode_and_do_not_chatter():
+    """An event located to rounding must end in a mode the event test accepts. Within
+    ~1e-16 s of a holding-margin crossing, the mode solve and the event test can disagree
+    by a rounding error; a step ending there would find the same event again at once and
+    run into the MAX_EVENTS guard (then accepted with the wheel held a whole step too
+    long). Stepping vehicles whose wheels stop, stick and break loose (per-vehicle torque
+    steps across the breakaway moments) from states perturbed by a few ulps, as the blocked
+    kernel's vector path perturbs them, no step may need more than a few events (200
+    vehicles: without the move past the event, the worst step here took all 16)."""
+    from mecanum.dynamics import kernel as K
+    from mecanum.simulate import prepare
+
+    rng = np.random.default_rng(5)
+    knots = np.array([0.0, 0.4, 0.4, 0.9, 0.9, 1.5])
+    dt = 1e-3
+    worst = 0
+    n_events = 0
+    for k in range(200):
+        veh = paper_table_1(rng.uniform(30.0, 60.0))
+        low = rng.uniform(0.0, 0.04, 4)  # below breakaway: stuck, or coasting to a stop
+        high = rng.uniform(0.09, 0.2, 4)  # above: breaks loose
+        first, second = (low, high) if k % 3 else (high, low)
+        torques = np.array([first, first, second, second, low, low])
+        params = prepare(veh, CONCRETE, "exact", dt)[1]
+        s = np.zeros(6)
+        out = np.empty(6)
+        for step in range(1500):
+            s = s * (1.0 + rng.normal(0.0, 4e-16, 6))  # a few ulps, as the vector path
+            n_ev, _ = K.rk4_step_events(s, step * dt, dt, knots, torques, 0, params, out)
+            worst = max(worst, n_ev)
+            n_events += n_ev
+            s = out.copy()
+    assert n_events > 200  # the schedules do make wheels stop and break loose
+    assert worst <= 3
