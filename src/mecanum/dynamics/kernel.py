@@ -506,36 +506,14 @@ def _sub(p, x, y, ps, vx, vy, om, t, tau, sched, k, smask, s0, s1, s2, s3):
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
-def _event(p, vx, vy, om, t_end, sched, k, smask, cand, s0, s1, s2, s3):
-    """True if the mode stopped holding by the end of a fixed-mode step: a rolling wheel
-    crossed zero speed (one that started at rest and rolls off: moved against its sign by
-    more than VZERO), or the stuck wheels' holding margin turned negative."""
-    for i in range(4):
-        if (smask >> i) & 1 == 0:
-            sv = _sel(i, s0, s1, s2, s3) * _v(p, i, vx, vy, om)
-            if (cand >> i) & 1:
-                if sv < -VZERO:
-                    return True
-            elif sv < 0.0:
-                return True
-    if smask == 0:
-        return False
-    m0, m1, m2, m3 = _torques4_side(t_end, sched, k, True)
-    bm0, bm1, bm2 = _drive(p, m0, m1, m2, m3)
-    a0, a1, a2 = _afree(p, vx, vy, om, bm0, bm1, bm2, smask, s0, s1, s2, s3)
-    if p[SM0 + smask] > 0.5:  # unique holding moments: no null space to move along
-        return _margin_simple(p, smask, a0, a1, a2) < 0.0
-    h0, h1, h2, h3 = _hold(p, smask, a0, a1, a2)
-    return _bounded(p, smask, h0, h1, h2, h3)[4] < 0.0
-
-
-@nb.njit(cache=True, error_model="numpy", nogil=True)
 def _event_value(p, vx, vy, om, t_end, sched, k, smask, cand, s0, s1, s2, s3):
-    """A continuous function of the end state whose sign is :func:`_event`'s test: the
-    smallest of the rolling wheels' signed speeds (plus VZERO for a wheel that started at
-    rest) and the stuck wheels' holding margin; negative where the mode stopped holding.
-    Only chooses where :func:`_step_events` probes next (the decision is always
-    :func:`_event`'s), so mixing m/s and N m in the minimum does no harm."""
+    """The event function of a fixed-mode step, at its end state: negative iff the mode
+    stopped holding (:func:`_event`). The smallest of the rolling wheels' signed speeds
+    sign(v_i) v_i (plus VZERO for a wheel that started at rest, which may roll off that
+    far against its sign) and, with wheels stuck, their holding margin [N m] under the
+    torques just before t_end. Continuous in the state, so :func:`_locate` interpolates
+    it; only its sign is compared, so mixing m/s and N m in the minimum does no harm. A
+    NaN term is passed over (the comparisons are false), as a NaN never was an event."""
     f = 1e300
     for i in range(4):
         if (smask >> i) & 1 == 0:
@@ -547,7 +525,7 @@ def _event_value(p, vx, vy, om, t_end, sched, k, smask, cand, s0, s1, s2, s3):
     m0, m1, m2, m3 = _torques4_side(t_end, sched, k, True)
     bm0, bm1, bm2 = _drive(p, m0, m1, m2, m3)
     a0, a1, a2 = _afree(p, vx, vy, om, bm0, bm1, bm2, smask, s0, s1, s2, s3)
-    if p[SM0 + smask] > 0.5:
+    if p[SM0 + smask] > 0.5:  # unique holding moments: no null space to move along
         mg = _margin_simple(p, smask, a0, a1, a2)
     else:
         h0, h1, h2, h3 = _hold(p, smask, a0, a1, a2)
@@ -555,14 +533,22 @@ def _event_value(p, vx, vy, om, t_end, sched, k, smask, cand, s0, s1, s2, s3):
     return mg if mg < f else f
 
 
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+def _event(p, vx, vy, om, t_end, sched, k, smask, cand, s0, s1, s2, s3):
+    """True if the mode stopped holding by the end of a fixed-mode step: a rolling wheel
+    crossed zero speed (one that started at rest and rolls off: moved against its sign by
+    more than VZERO), or the stuck wheels' holding margin turned negative."""
+    return _event_value(p, vx, vy, om, t_end, sched, k, smask, cand, s0, s1, s2, s3) < 0.0
+
+
 #: :func:`_sub_mode` inlined into the hot path (the general path calls the plain one).
 _sub_mode_inline = nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)(
     _sub_mode.py_func
 )
 
-#: :func:`_event` inlined into the hot path (the general path calls the plain one).
-_event_inline = nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)(
-    _event.py_func
+#: :func:`_event_value` inlined into the hot path (the general path calls the plain one).
+_event_value_inline = nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)(
+    _event_value.py_func
 )
 
 
@@ -604,7 +590,10 @@ def _step_one_mode(p, x, y, ps, vx, vy, om, t, dt, sched, k):
             and s3 * _v(p, 3, nx[3], nx[4], nx[5]) >= 0.0
         )
         return nx, ok
-    if _event_inline(p, nx[3], nx[4], nx[5], t + dt, sched, k, cand, cand, s0, s1, s2, s3):
+    if (
+        _event_value_inline(p, nx[3], nx[4], nx[5], t + dt, sched, k, cand, cand, s0, s1, s2, s3)
+        < 0.0
+    ):
         return nx, False
     # every wheel at rest at the end: the general path decides whether it is held there
     rest = True
@@ -632,13 +621,14 @@ def rk4_step_events(s, t, dt, knot_t, knot_m, k, p, out):
     return _step_events(sq, t, dt, sched, k, q, oq)
 
 
-@nb.njit(cache=True, error_model="numpy", nogil=True)
+# inlined into its one caller, _step_events: a function of its own added ~1 s of compile
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
 def _locate(p, x, y, ps, vx, vy, om, tc, rem, nx, sched, k, smask, cand, s0, s1, s2, s3):
     """The step length in (0, rem] at which the mode of the state (x .. om) at tc stops
     holding, to within tol = rem * 2^-BISECTIONS (the resolution of BISECTIONS halvings of
     the step, which this replaces); nx is the state after the whole rem, where the event
-    holds. Every probe is a step of the mode, and which side of the event it lies on is
-    always :func:`_event`'s decision.
+    holds. Every probe is a step of the mode, and the side of the event it lies on is the
+    sign of :func:`_event_value` there, the event test itself.
 
     The bracket [lo, hi] (event false at lo, true at hi) shrinks by regula falsi on
     :func:`_event_value`, with the Illinois modification (an end that stays twice gets
@@ -668,9 +658,9 @@ def _locate(p, x, y, ps, vx, vy, om, tc, rem, nx, sched, k, smask, cand, s0, s1,
                 return hi
         ym = _sub(p, x, y, ps, vx, vy, om, tc, mid, sched, k, smask, s0, s1, s2, s3)
         f_m = _event_value(p, ym[3], ym[4], ym[5], tc + mid, sched, k, smask, cand, s0, s1, s2, s3)
-        if _event(p, ym[3], ym[4], ym[5], tc + mid, sched, k, smask, cand, s0, s1, s2, s3):
+        if f_m < 0.0:  # the event test (_event) at mid
             hi = mid
-            f_hi = f_m if f_m < 0.0 else -1e-300  # the test decides; keep the signs apart
+            f_hi = f_m
             if moved == 1:
                 f_lo *= 0.5
             moved = 1
@@ -690,7 +680,8 @@ def _locate(p, x, y, ps, vx, vy, om, tc, rem, nx, sched, k, smask, cand, s0, s1,
 PAST_EVENT_DOUBLINGS = 20
 
 
-@nb.njit(cache=True, error_model="numpy", nogil=True)
+# inlined into its one caller, _step_events: a function of its own added ~1 s of compile
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
 def _past_event(p, x, y, ps, vx, vy, om, tc, rem, hi, sched, k, smask, s0, s1, s2, s3):
     """The state at the located event (step length hi from tc), moved on past it until the
     mode solved there differs from the mode (smask, signs) the step had; returns that
