@@ -633,9 +633,12 @@ def _locate(p, x, y, ps, vx, vy, om, tc, rem, nx, sched, k, smask, cand, s0, s1,
     The bracket [lo, hi] (event false at lo, true at hi) shrinks by regula falsi on
     :func:`_event_value`, with the Illinois modification (an end that stays twice gets
     half its weight) and a halving after every probe that did not halve the bracket, so
-    that it narrows at least as fast as bisection every second probe: about 6-10 probes
-    where the event function is smooth, instead of BISECTIONS (the event steps were a fifth
-    of the blocked kernel's time on the benchmark batch). Returns hi.
+    that it narrows at least as fast as bisection every second probe. Measured on the
+    stick-slip test's schedules (239 events): 22.6 probes per event instead of 50. The
+    secant brings one end to ~1e-12 of the step from the event in 3-4 probes; the other
+    end follows mostly by halvings, the function's values there being at rounding level.
+    (The event steps were a fifth of the blocked kernel's time on the benchmark batch.)
+    Returns hi.
     """
     tol = rem * 2.0**-BISECTIONS
     lo = 0.0
