@@ -621,6 +621,12 @@ def rk4_step_events(s, t, dt, knot_t, knot_m, k, p, out):
     return _step_events(sq, t, dt, sched, k, q, oq)
 
 
+#: Where :func:`_locate`'s secant puts the event within 1 - PINCH of the bracket from one
+#: end, it probes past it by twice that distance instead (our choice), so that the far end
+#: comes up to the event as well (a secant alone moves only the near end there).
+PINCH = 0.99
+
+
 # inlined into its one caller, _step_events: a function of its own added ~1 s of compile
 @nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
 def _locate(p, x, y, ps, vx, vy, om, tc, rem, nx, sched, k, smask, cand, s0, s1, s2, s3):
@@ -631,13 +637,15 @@ def _locate(p, x, y, ps, vx, vy, om, tc, rem, nx, sched, k, smask, cand, s0, s1,
     sign of :func:`_event_value` there, the event test itself.
 
     The bracket [lo, hi] (event false at lo, true at hi) shrinks by regula falsi on
-    :func:`_event_value`, with the Illinois modification (an end that stays twice gets
-    half its weight) and a halving after every probe that did not halve the bracket, so
-    that it narrows at least as fast as bisection every second probe. Measured on the
-    stick-slip test's schedules (239 events): 22.6 probes per event instead of 50. The
-    secant brings one end to ~1e-12 of the step from the event in 3-4 probes; the other
-    end follows mostly by halvings, the function's values there being at rounding level.
-    (The event steps were a fifth of the blocked kernel's time on the benchmark batch.)
+    :func:`_event_value`; where the secant puts the event within 1 - PINCH of the bracket
+    from one end, the probe goes past the event by twice that distance instead, so that
+    the far end comes up too (the secant alone moves only the near end there); and after
+    every probe that did not halve the bracket, a halving, so that it narrows at least as
+    fast as bisection every second probe. Measured on the stick-slip test's schedules (239
+    events): 14.7 probes per event instead of 50 (22.6 with the Illinois rule in place of
+    the pinch); the last ones are mostly halvings, where the function's values are at
+    rounding level. (The event steps were a fifth of the blocked kernel's time on the
+    benchmark batch.)
     Returns hi.
     """
     tol = rem * 2.0**-BISECTIONS
@@ -645,14 +653,19 @@ def _locate(p, x, y, ps, vx, vy, om, tc, rem, nx, sched, k, smask, cand, s0, s1,
     hi = rem
     f_lo = _event_value(p, vx, vy, om, tc, sched, k, smask, cand, s0, s1, s2, s3)
     f_hi = _event_value(p, nx[3], nx[4], nx[5], tc + rem, sched, k, smask, cand, s0, s1, s2, s3)
-    moved = 0  # the end the last probe moved: +1 hi, -1 lo
     halve = False
     for _ in range(2 * BISECTIONS):
         width = hi - lo
         if width <= tol:
             break
         if not halve and f_lo > 0.0 and f_hi < 0.0:  # finite, of opposite signs
-            mid = lo + width * (f_lo / (f_lo - f_hi))
+            r = f_lo / (f_lo - f_hi)  # the secant's root, as a fraction of the bracket
+            if r > PINCH:  # the root just below hi: probe past it, to bring lo up
+                mid = hi - max(2.0 * width * (1.0 - r), tol)
+            elif r < 1.0 - PINCH:  # just above lo
+                mid = lo + max(2.0 * width * r, tol)
+            else:
+                mid = lo + width * r
         else:
             mid = 0.5 * (lo + hi)
         if mid <= lo or mid >= hi:
@@ -664,15 +677,9 @@ def _locate(p, x, y, ps, vx, vy, om, tc, rem, nx, sched, k, smask, cand, s0, s1,
         if f_m < 0.0:  # the event test (_event) at mid
             hi = mid
             f_hi = f_m
-            if moved == 1:
-                f_lo *= 0.5
-            moved = 1
         else:
             lo = mid
             f_lo = f_m if f_m > 0.0 else 1e-300
-            if moved == -1:
-                f_hi *= 0.5
-            moved = -1
         halve = hi - lo > 0.5 * width
     return hi
 
