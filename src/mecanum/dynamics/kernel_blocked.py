@@ -23,11 +23,11 @@ leave out they hand back to the scalar :func:`.kernel.rk4_step_events`:
 cos/sin of the heading are carried as state and advanced by the step's rotation (the same
 Taylor series, :func:`.kernel.rotate_taylor`), renormalised every step, so that no
 library call sits in the vector loop. Results agree with the scalar kernel to rounding,
-not bitwise: ~1e-12 relative over 10^4 steps on the tested cases; up to 2e-7 m/s in twist
-on vehicles that break loose from rest (measured on the benchmark's 1,024-vehicle case, the
-same before and after the loop was vectorised; the stuck flags agree exactly). Where the
-difference enters has not been traced yet (fastmath reassociation near the breakaway
-threshold is the first suspect).
+not bitwise: ~1e-12 relative over 10^4 steps on the tested cases, and 7e-16 m/s in twist
+on the benchmark's 1,024 vehicles from rest (2 s; stuck flags identical). That case used
+to differ by up to 2e-7 m/s on vehicles breaking loose: the rounding-level difference of
+the vector path had made some event steps of the scalar kernel chatter through their
+event limit and not others (:func:`.kernel._past_event`).
 """
 
 from __future__ import annotations
@@ -261,11 +261,11 @@ def _g_at(G, i, k):
 
 @nb.njit(cache=True, error_model="numpy", nogil=True, fastmath=True)
 def _vector_step(i0, n, dt, Q, W, G, O):
-    """One RK4 step of the vehicles in slots i0..n-1 of a block: parameters Q, state,
-    heading cos/sin and torques at t, t + dt/2, t + dt in W (rows _RS.., see there); the new
-    state, cos/sin and the flag (1.0 where the vector path does not apply: the caller redoes
-    those vehicles with the scalar kernel) to O (rows _OS..). Q and W are only read, O only
-    written."""
+    """One RK4 step of the vehicles in slots i0..n-1 of a block: parameters Q, state and
+    heading cos/sin in W (rows _RS.., see there), the drive terms at t, t + dt/2, t + dt in
+    G (:func:`_drive_terms`); the new state, cos/sin and the flag (1.0 where the vector
+    path does not apply: the caller redoes those vehicles with the scalar kernel) to O
+    (rows _OS..). Q, W and G are only read, O only written."""
     h = 0.5 * dt
     w6 = dt / 6.0
     for i in range(nb.uint64(i0), nb.uint64(n)):  # unsigned: see _at
