@@ -441,10 +441,12 @@ def _mode(p, vx, vy, om, bm0, bm1, bm2):
     return smask, cand, s0, s1, s2, s3
 
 
-@nb.njit(cache=True, error_model="numpy", nogil=True)
-def _sub_mode(p, x, y, ps, vx, vy, om, t, tau, sched, k, smask, s0, s1, s2, s3):
+def _sub_mode_unrolled(p, x, y, ps, vx, vy, om, t, tau, sched, k, smask, s0, s1, s2, s3):
     """One fixed-mode RK4 step of length tau from t; returns the new state (6-tuple).
-    Stuck set ``smask`` (0: every wheel rolls), Coulomb signs s0..s3 of the others."""
+    Stuck set ``smask`` (0: every wheel rolls), Coulomb signs s0..s3 of the others.
+
+    The four stages written out: the hot path's copy (:data:`_sub_mode_inline`); the
+    general path calls :func:`_sub_mode`, the same arithmetic as a loop over the stages."""
     h = 0.5 * tau
     m0, m1, m2, m3 = _torques4(t, sched, k)
     d0, d1, d2 = _drive(p, m0, m1, m2, m3)
@@ -498,6 +500,74 @@ def _sub_mode(p, x, y, ps, vx, vy, om, t, tau, sched, k, smask, s0, s1, s2, s3):
 
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
+def _sub_mode(p, x, y, ps, vx, vy, om, t, tau, sched, k, smask, s0, s1, s2, s3):
+    """:func:`_sub_mode_unrolled` (one fixed-mode RK4 step of length tau from t; the new
+    state as a 6-tuple) as a loop over the four stages: the same operations in the same
+    order, so bitwise the same state (a test compares them), with one use of the stage
+    function instead of four. That is a third of the IR for numba to inline, type and
+    lower: the scalar batch kernel's cold compile took 22.2 s with the unrolled stages
+    here and 18.3 s with the loop (measured back to back in fresh caches). LLVM does not
+    unroll the loop: only the event steps take it (every probe of :func:`_locate`), the
+    common step inlines the unrolled stages (:data:`_sub_mode_inline`)."""
+    h = 0.5 * tau
+    m0, m1, m2, m3 = _torques4(t, sched, k)
+    d0, d1, d2 = _drive(p, m0, m1, m2, m3)
+    c0 = math.cos(ps)
+    sn0 = math.sin(ps)
+    varying = sched[2] > 1
+    # stage j's twist and heading, from stage j-1's derivatives (k3..k5) and yaw rate
+    svx = vx
+    svy = vy
+    som = om
+    cs = c0
+    ss = sn0
+    k3 = 0.0
+    k4 = 0.0
+    k5 = 0.0
+    q0 = 0.0
+    q1 = 0.0
+    q2 = 0.0
+    q3 = 0.0
+    q4 = 0.0
+    q5 = 0.0
+    for st in range(4):
+        if st > 0:
+            f = tau if st == 3 else h
+            cs, ss = rotate_small(c0, sn0, f * som)
+            svx = vx + f * k3
+            svy = vy + f * k4
+            som = om + f * k5
+            if varying and st == 1:
+                m0, m1, m2, m3 = _torques4(t + h, sched, k)
+                d0, d1, d2 = _drive(p, m0, m1, m2, m3)
+            elif varying and st == 3:
+                m0, m1, m2, m3 = _torques4_side(t + tau, sched, k, True)
+                d0, d1, d2 = _drive(p, m0, m1, m2, m3)
+        k3, k4, k5 = _acc_mode(p, svx, svy, som, d0, d1, d2, smask, s0, s1, s2, s3)
+        k0 = svx * cs - svy * ss
+        k1 = svx * ss + svy * cs
+        # the weighted sum of the stage derivatives, summed in the unrolled order:
+        # ((k_1 + 2 k_2) + 2 k_3) + k_4 (1.0 * k_4 is k_4 exactly)
+        if st == 0:
+            q0 = k0
+            q1 = k1
+            q2 = som
+            q3 = k3
+            q4 = k4
+            q5 = k5
+        else:
+            g = 1.0 if st == 3 else 2.0
+            q0 = q0 + g * k0
+            q1 = q1 + g * k1
+            q2 = q2 + g * som
+            q3 = q3 + g * k3
+            q4 = q4 + g * k4
+            q5 = q5 + g * k5
+    w = tau / 6.0
+    return (x + w * q0, y + w * q1, ps + w * q2, vx + w * q3, vy + w * q4, om + w * q5)
+
+
+@nb.njit(cache=True, error_model="numpy", nogil=True)
 def _sub(p, x, y, ps, vx, vy, om, t, tau, sched, k, smask, s0, s1, s2, s3):
     """One fixed-mode RK4 step of length tau from t; returns the new state (6-tuple)."""
     if smask == 15 and p[IRANK] > 0.5:  # all four stuck: JR nu = 0, JR of rank 3: nu = 0
@@ -541,9 +611,10 @@ def _event(p, vx, vy, om, t_end, sched, k, smask, cand, s0, s1, s2, s3):
     return _event_value(p, vx, vy, om, t_end, sched, k, smask, cand, s0, s1, s2, s3) < 0.0
 
 
-#: :func:`_sub_mode` inlined into the hot path (the general path calls the plain one).
+#: :func:`_sub_mode_unrolled` inlined into the hot path (the general path calls the loop,
+#: :func:`_sub_mode`): inlining the loop instead made the single-vehicle kernel 13 % slower.
 _sub_mode_inline = nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)(
-    _sub_mode.py_func
+    _sub_mode_unrolled
 )
 
 #: :func:`_event_value` inlined into the hot path (the general path calls the plain one).
