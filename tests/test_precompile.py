@@ -7,6 +7,9 @@ the batch runs."""
 
 from __future__ import annotations
 
+import json
+import os
+import shutil
 import subprocess
 import sys
 
@@ -106,6 +109,53 @@ def test_the_dynamics_child_compiles_its_targets_and_nothing_else():
         [sys.executable, "-c", _DYNAMICS_CHILD], capture_output=True, text=True, check=True
     ).stdout
     assert out.split("\n")[:2] == ["[] []", "[]"], out
+
+
+# the functions of mecanum that one stage compiles (sys.argv[1], a function of precompile)
+_STAGE = """
+import json, sys
+from numba.core import event
+from mecanum.studies import precompile
+
+compiled = set()
+
+class Listener(event.Listener):
+    def on_start(self, ev):
+        d = ev.data.get("dispatcher")
+        if d is not None and d.py_func.__module__.startswith("mecanum"):
+            compiled.add(d.py_func.__module__ + "." + d.py_func.__qualname__)
+
+    def on_end(self, ev):
+        pass
+
+event.register("numba:compile", Listener())
+getattr(precompile, sys.argv[1])()
+print(json.dumps(sorted(compiled)))
+"""
+
+
+def _stage(name: str, cache) -> list[str]:
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
+    out = subprocess.run(
+        [sys.executable, "-W", "ignore", "-c", _STAGE, name],
+        capture_output=True, text=True, check=True, env=env,
+    ).stdout  # fmt: skip
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def test_the_childs_outputs_stage_and_the_runs_derived_stage_share_no_function(tmp_path):
+    """The quick run compiles the rest of the derived outputs while its child compiles
+    their per-sample kernel, both on a cache that holds the batch kernel: on such a cold
+    cache the two stages must compile disjoint sets of functions (concurrent writers of
+    one function's cache entries are what the design rules out)."""
+    batch = tmp_path / "batch"
+    assert "mecanum.dynamics.kernel.rk4_batch_serial" in _stage("compile_batch_kernel", batch)
+    shutil.copytree(batch, tmp_path / "run")
+    child = _stage("compile_outputs_kernel", batch)
+    run = _stage("compile_derived_kernels", tmp_path / "run")
+    assert "mecanum.dynamics.kernel.outputs_block" in child, child
+    assert "mecanum.dynamics.contact._contact_pass" in run, run
+    assert not set(child) & set(run), set(child) & set(run)
 
 
 _QUICK_BEFORE_WAIT = (

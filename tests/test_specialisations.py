@@ -5,7 +5,10 @@ doubles that function's compile time on a cold cache and, for the kernels, the f
 a user waits for. One process makes the calls of the common runs (exact, paper and slip
 models; a schedule with knots; the derived signals and the validity check; the drive-train
 modes with and without sparse recording; a batch through the blocked kernel) and every
-dispatcher of mecanum.dynamics must end with at most one signature."""
+dispatcher of mecanum.dynamics must end with at most one signature, except one that asks
+for its argument's value (``numba.literally``: contact._lanes, one loop per number of stuck
+wheels). On a cache that already holds the kernels, a callee loaded inside its caller shows
+no signature: the test is strict where the cache is cold (a fresh CI clone)."""
 
 from __future__ import annotations
 
@@ -13,7 +16,7 @@ import subprocess
 import sys
 
 _CALLS = """
-import warnings, numba, numpy as np, pkgutil, importlib
+import inspect, warnings, numba, numpy as np, pkgutil, importlib
 import mecanum as mc
 import mecanum.dynamics as D
 from mecanum.drive_sim import DriveCommand, simulate_drive
@@ -43,7 +46,10 @@ for m in pkgutil.iter_modules(D.__path__):
     mod = importlib.import_module("mecanum.dynamics." + m.name)
     for name, obj in vars(mod).items():
         if isinstance(obj, numba.core.registry.CPUDispatcher) and len(obj.signatures) > 1:
-            if obj.py_func.__module__ == mod.__name__:
+            # one that asks for a literal (numba.literally) is compiled per value by design
+            if obj.py_func.__module__ == mod.__name__ and (
+                "literally(" not in inspect.getsource(obj.py_func)
+            ):
                 twice.append(f"{m.name}.{name}: {obj.signatures}")
 print(twice)
 """

@@ -15,12 +15,16 @@ function of the child's family and then loads them from the cache:
 * the quick run starts a "dynamics" child (:func:`dynamics_child`; the dynamics are most
   of a quick run's compilation) and compiles the tracking kernels and draws the
   controller's figures itself meanwhile. The child reports on a pipe when the batch kernel
-  is in the cache (:data:`STAGES`, :meth:`Precompile.wait_for`); the run then compiles the
-  derived outputs itself while the child, once the run has told it that its tracking
-  kernels are in the cache (:meth:`Precompile.tell`), compiles the closed tracking loop,
-  which the run's tracking sections take if it is ready in time and every later quick run
-  does (engine "auto"). Measured on a cold cache (CPU time): the tracking kernels 17 s, the
-  batch kernel 22-25 s, the derived outputs 7 s, the closed loop 4 s.
+  is in the cache (:data:`STAGES`, :meth:`Precompile.wait_for`); the run then compiles
+  the derived outputs' contact pass and the steady-state terms while the child compiles
+  their per-sample kernel (:func:`compile_outputs_kernel`, reported as the second stage,
+  which the run waits for before it simulates). Then the child, once the run has told it
+  that its tracking kernels are in the cache (:meth:`Precompile.tell`), compiles the
+  closed tracking loop, which the run's tracking sections take if it is ready in time and
+  every later quick run does (engine "auto"). Measured in one cold quick run (wall time of
+  each process's compilation, on 2 cores): the tracking kernels 16 s, the batch kernel
+  21.5 s, the per-sample kernel 4.1 s against the rest of the derived outputs 3.9 s, the
+  closed loop 3.9 s.
 
 Why the numbers cannot change, and what can go wrong:
 
@@ -35,7 +39,8 @@ Why the numbers cannot change, and what can go wrong:
   entry or share a data file name; hence the child compiles nothing of the other family
   (the tests check both children and the quick run's work before it waits), and the
   parent compiles nothing of the child's family before waiting for it (or ending it), or
-  of the child's stage that runs meanwhile (the quick run's derived outputs against the
+  of the child's stage that runs meanwhile (the quick run's part of the derived outputs
+  against the child's, a test compiles both on a cold cache and compares; and against the
   closed loop, which calls both families and starts only after both are in the cache);
 * if the child fails, is slower than :data:`WAIT_S` or cannot start, the run compiles
   what it needs itself, as without it: the child only saves time;
@@ -116,13 +121,14 @@ def dynamics_kernels() -> tuple:
 
 def compile_dynamics_kernels() -> None:
     """Compile :func:`dynamics_kernels` by the calls the report's quick sections make: the
-    stages :func:`compile_batch_kernel` (the child's) and :func:`compile_derived_kernels`
-    (the quick run's own, after the first). The public entry points marshal their
-    arguments (float64 C arrays, int64 and float scalars), so these are the same argument
-    types and the same cache entries (a test runs the report's calls after these and finds
-    nothing more to compile). Nothing outside :mod:`mecanum.dynamics` is compiled (a test
-    checks it)."""
+    stages :func:`compile_batch_kernel` and :func:`compile_outputs_kernel` (the child's)
+    and :func:`compile_derived_kernels` (the quick run's own, after the first, while the
+    child does the second). The public entry points marshal their arguments (float64 C
+    arrays, int64 and float scalars), so these are the same argument types and the same
+    cache entries (a test runs the report's calls after these and finds nothing more to
+    compile). Nothing outside :mod:`mecanum.dynamics` is compiled (a test checks it)."""
     compile_batch_kernel()
+    compile_outputs_kernel()
     compile_derived_kernels()
 
 
@@ -145,21 +151,52 @@ def compile_batch_kernel():
     return simulate_batch([v, v], s, np.full(4, 0.1), 0.002, 1e-3, model=["exact", "paper"])
 
 
-def compile_derived_kernels() -> None:
-    """The derived outputs and contact forces of a batch run (the initial-stuck test, the
-    torque schedule, outputs_block, the contact pass), then the right-hand side and the
-    wheel terms of the steady states (the calls of studies.efficiency, made here directly:
-    importing that module would import pandas, 0.5 s of a child's start; after the derived
-    outputs, whose mode_of they call). After :func:`compile_batch_kernel`; measured on a
-    cold cache, it compiles none of the functions :func:`compile_closed_loop` compiles."""
+def compile_outputs_kernel() -> None:
+    """The derived outputs' per-sample mode and moments (:func:`.kernel.outputs_block`,
+    half of the derived outputs' compilation), called with the argument types of
+    :func:`.contact.derived_signals` (C float64 states, torques and parameter row, int64
+    bounds, its result arrays); after :func:`compile_batch_kernel`, whose mode and
+    holding functions it calls. The child's second stage, while the run compiles
+    :func:`compile_derived_kernels` (a test checks that the two compile no function in
+    common)."""
     import numpy as np
 
     from ..dynamics import kernel as K
     from ..simulate import prepare
 
     v, s = _paper_case()
-    for tr in compile_batch_kernel().trajectories:  # is_stuck, schedule_values, outputs
-        tr.motor_power  # noqa: B018 - the access computes the derived signals
+    row = np.ascontiguousarray(prepare(v, s, "exact", 1e-3)[1])
+    n = 2
+    K.outputs_block(
+        np.zeros((n, 6)), np.full((n, 4), 0.1), row, 0, n,
+        np.empty((n, 4)), np.empty((n, 4)), np.empty((n, 3)), np.empty((n, 4), dtype=np.bool_),
+    )  # fmt: skip
+
+
+def compile_derived_kernels() -> None:
+    """The rest of the derived outputs of a batch run: the initial-stuck test and the
+    torque schedule (building the trajectories), the contact pass with its result arrays
+    (:func:`.contact.derived_signals` without :func:`.kernel.outputs_block`, which is
+    :func:`compile_outputs_kernel`'s), then the right-hand side and the wheel terms of the
+    steady states (the calls of studies.efficiency, made here directly: importing that
+    module would import pandas, 0.5 s of a child's start; after the derived outputs, whose
+    mode_of they call). After :func:`compile_batch_kernel`; measured on a cold cache, it
+    compiles none of the functions :func:`compile_closed_loop` compiles."""
+    import numpy as np
+
+    from ..dynamics import contact
+    from ..dynamics import kernel as K
+    from ..simulate import prepare
+
+    v, s = _paper_case()
+    for tr in compile_batch_kernel().trajectories:  # is_stuck, schedule_values
+        # the arguments of derived_signals' two passes; the contact pass alone here (on
+        # result arrays that outputs_block has not filled: only their types matter)
+        _, torques, held, _, *law = contact._pass_inputs(
+            tr.states, tr.torques, tr.stuck, tr.params, tr.vehicle, tr.surface
+        )
+        n = torques.shape[0]
+        contact._contact_pass(torques, held, 0, n, *law, contact._outputs(n))
     p = prepare(v, s, "exact", 1e-3)[1]
     K.deriv(np.zeros(6), np.full(4, 0.1), p, np.empty(6))
     K.wheel_terms(np.zeros(6), np.zeros(4), p, np.empty(4), np.empty(4))
@@ -182,9 +219,11 @@ def compile_closed_loop(scenario: str | Path) -> None:
     ).run()  # fmt: skip
 
 
-#: The stage the quick run's child reports (one line on its stdout): the batch kernel is in
-#: the cache (the run may compile the derived outputs, and simulate).
-STAGES = ("batch",)
+#: The stages the quick run's child reports (one line each on its stdout, in this order):
+#: the batch kernel is in the cache (the run may compile the rest of the derived outputs,
+#: :func:`compile_derived_kernels`), then the derived outputs' per-sample kernel (the run
+#: may simulate).
+STAGES = ("batch", "outputs")
 #: The line the run writes to the child's stdin once the tracking kernels are in the cache.
 TRACKING_DONE = "tracking"
 
@@ -199,9 +238,11 @@ def dynamics_child(scenario: str | Path | None = None) -> None:
     without the line (the run ended or failed): no loop."""
     out = os.fdopen(os.dup(1), "w")  # the stage lines; anything else printed is dropped
     os.dup2(os.open(os.devnull, os.O_WRONLY), 1)
-    if _needed("dynamics"):
-        compile_batch_kernel()
-    print(f"{_PREFIX}{STAGES[0]}", file=out, flush=True)
+    needed = _needed("dynamics")
+    for stage, compile_stage in zip(STAGES, (compile_batch_kernel, compile_outputs_kernel)):
+        if needed:
+            compile_stage()
+        print(f"{_PREFIX}{stage}", file=out, flush=True)
     if scenario is not None and _is_cold_loop():
         if sys.stdin.readline().strip() == TRACKING_DONE:
             compile_closed_loop(scenario)

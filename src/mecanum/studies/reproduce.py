@@ -501,10 +501,12 @@ def reproduce(
                         _tracking_scenario(tracking_toml, setting), stage / "tracking"
                     )
             with timed("Dynamics kernels (derived outputs; waits for the second process)"):
-                # the child compiles the batch kernel, then (for the next quick run) the
-                # closed loop while this process compiles the derived outputs
+                # the child compiles the batch kernel, then the derived outputs' per-sample
+                # kernel while this process compiles the rest of them, then (for the next
+                # quick run) the closed loop while this one simulates
                 background.wait_for("batch")  # (or it was ended: compiled here, then)
                 precompile.compile_derived_kernels()
+                background.wait_for("outputs")
 
         # ---- Figs. 5-7 -------------------------------------------------------------------
         with timed("Figs. 5-7: roller-angle study"):
