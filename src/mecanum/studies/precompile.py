@@ -229,8 +229,9 @@ TRACKING_DONE = "tracking"
 
 
 def dynamics_child(scenario: str | Path | None = None) -> None:
-    """The quick run's child: :func:`compile_batch_kernel`, reporting :data:`STAGES` on
-    stdout when done (the run then compiles the derived outputs); then, if a tracking
+    """The quick run's child: :func:`compile_batch_kernel` and :func:`compile_outputs_kernel`,
+    reporting each of :data:`STAGES` on stdout when done (after the first the run compiles
+    the rest of the derived outputs, :func:`compile_derived_kernels`); then, if a tracking
     ``scenario`` is given, wait for the run's :data:`TRACKING_DONE` line on stdin (its
     tracking kernels are in the cache: no function is compiled by both processes) and
     compile the closed loop (:func:`compile_closed_loop`), which the run's tracking takes if
