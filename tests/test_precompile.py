@@ -161,7 +161,7 @@ def test_the_childs_outputs_stage_and_the_runs_derived_stage_share_no_function(t
 _QUICK_BEFORE_WAIT = (
     _TOUCHED
     + """
-import tempfile
+import tempfile, types
 from pathlib import Path
 from mecanum.studies import precompile
 from mecanum.studies import reproduce as R
@@ -179,7 +179,8 @@ class Stop(precompile.Precompile):
 started = []
 def start(group, *args):
     started.append(group)
-    return Stop()
+    # a child that runs (its pipes closed): the run compiles its share before it waits
+    return Stop(types.SimpleNamespace(stdin=None, stdout=None, poll=lambda: 0))
 
 precompile.start = start
 try:

@@ -219,7 +219,7 @@ def test_report_says_its_mode_and_links_the_csv_instead_of_dumping_it(
     html = (reproduced / "report.html").read_text(encoding="utf-8")
     assert 'data-mode="quick"' in html and "Produced in quick mode" in html
     # the sections beyond the paper say that quick mode skipped them, and how to get them
-    for anchor in ("wheel-slip", "validation"):
+    for anchor in ("tuning", "wheel-slip", "validation"):
         part = html.split(f'id="{anchor}"', 1)[1].split("</section>", 1)[0]
         assert "Skipped in quick mode" in part and "without --quick" in part, anchor
     links = re.findall(r'<a href="([^"#]+\.csv)"', html)

@@ -173,6 +173,8 @@ class Setting:
     slip_section: bool = True
     #: the MuJoCo validation section, when the extra is installed (full only)
     validation: bool = True
+    #: the section "Tuned controllers" (our addition, like the two above; full only)
+    tuning_section: bool = True
     #: how the tracking runs are integrated (:func:`mecanum.tracking.track`): "compiled"
     #: (one numba loop; fastest warm), "simulate" (the controller as a callable drive of
     #: simulate(), on the kernels the rest of the run compiles anyway: no closed loop to
@@ -220,9 +222,10 @@ class Setting:
             "else through simulate() (the same numbers)",
         }.get(self.tracking_engine, "")
         beyond = (
-            "; the wheel-slip section and, with the mujoco extra, the MuJoCo validation"
-            if self.slip_section and self.validation
-            else "; no wheel-slip or MuJoCo section"
+            "; the tuned controllers, the wheel-slip section and, with the mujoco extra, the "
+            "MuJoCo validation"
+            if self.slip_section and self.validation and self.tuning_section
+            else "; none of our additions (tuned controllers, wheel slip, MuJoCo)"
         )
         return (
             f"roller angles {', '.join(f'{a:g}' for a in self.angles_deg)} deg on {surf}; "
@@ -243,7 +246,9 @@ FULL = Setting(
 )
 #: The quick look (our choice: three angles around the paper's two on concrete, a 10 s
 #: Fig. 13 run recorded every 10 ms, no extra paths, no reference check, synthetic trials
-#: on two floors, only the paper's figures, no wheel-slip or MuJoCo section, tracking
+#: on two floors, only the paper's figures, none of our additions (the tuned controllers,
+#: the wheel-slip and MuJoCo sections: a third of the full run at most, cold and warm,
+#: bench_reproduce.py), tracking
 #: through the compiled loop only if it is compiled already (else simulate(), so that a
 #: cold run builds no compiled closed loop itself); on a cold cache the
 #: dynamics kernels compile in a second process while this one compiles the controller's:
@@ -261,6 +266,7 @@ QUICK = Setting(
     identify_surfaces=("concrete", "wood"),
     slip_section=False,
     validation=False,
+    tuning_section=False,
     tracking_engine="auto",
     background="dynamics",
 )
@@ -494,8 +500,9 @@ def reproduce(
         # (no function of mecanum.dynamics before the first wait: a test checks it)
         if setting.background == "dynamics":
             with timed("Figs. 9-12: controller kernels and figures"):
-                precompile.compile_tracking_kernels(tracking_toml)
-                background.tell(precompile.TRACKING_DONE)  # the child may compile the loop
+                if background.proc is not None:  # (no child: nothing to compile meanwhile)
+                    precompile.compile_tracking_kernels(tracking_toml)
+                    background.tell(precompile.TRACKING_DONE)  # it may compile the loop
                 if not setting.all_figures:
                     _controller_figures(
                         _tracking_scenario(tracking_toml, setting), stage / "tracking"
@@ -505,7 +512,8 @@ def reproduce(
                 # kernel while this process compiles the rest of them, then (for the next
                 # quick run) the closed loop while this one simulates
                 background.wait_for("batch")  # (or it was ended: compiled here, then)
-                precompile.compile_derived_kernels()
+                if background.proc is not None:
+                    precompile.compile_derived_kernels()
                 background.wait_for("outputs")
 
         # ---- Figs. 5-7 -------------------------------------------------------------------
@@ -652,11 +660,19 @@ def reproduce(
 
         # ---- tuned controllers (our addition; shipped tuned files, see tuning_study) -------
         with timed("Tuned controllers"):
-            from .tuning_study import section as tuning_section
+            engines = {fuzzy.engine, pid.engine}
+            if setting.tuning_section:
+                from .tuning_study import section as tuning_section
 
-            comp = tuning_section(rep, stage / "tuning", engine=setting.tracking_engine)
-            engines = {r.engine for r in (fuzzy, pid, *comp.results.values())}
-            result.key_numbers["tuning"] = comp.table.to_dict(orient="records")
+                comp = tuning_section(rep, stage / "tuning", engine=setting.tracking_engine)
+                engines |= {r.engine for r in comp.results.values()}
+                result.key_numbers["tuning"] = comp.table.to_dict(orient="records")
+            else:
+                rep.section("Tuned controllers (our addition, not in the paper)", "tuning").text(
+                    "Skipped in quick mode: the paper's fuzzy controller against its CMA-ES "
+                    "tuned version (fuzzy PD + I) and a tuned PID. Run mecanum reproduce "
+                    "without --quick for it."
+                )
 
         # ---- errata ------------------------------------------------------------------------
         with timed("Errata: printed vs exact model"):
