@@ -10,9 +10,9 @@ Each run's per-step wall times (its reproduce.json) are printed too, and the rat
 without the optional MuJoCo section (present only where the ``mujoco`` extra is installed).
 A third cold ``--quick`` run with ``MECANUM_BACKGROUND_COMPILE=0`` is the baseline of the
 background compilation (studies/precompile.py: a second process compiles the dynamics
-kernel while the quick run compiles the controller's and then the derived outputs, and
-afterwards the closed tracking loop that the warm quick run takes; the tracking kernels
-while the full run compiles the dynamics); it pays off only where a second core is free.
+kernel while the quick run compiles the controller's, then half of the derived outputs
+while the run compiles the other half; the tracking kernels while the full run compiles
+the dynamics); it pays off only where a second core is free.
 Merges ``{"reproduce": {...}}`` into ``bench/results.json``.
 Run: ``python bench/bench_reproduce.py`` (about 3 minutes).
 """

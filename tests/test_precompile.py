@@ -180,7 +180,7 @@ started = []
 def start(group, *args):
     started.append(group)
     # a child that runs (its pipes closed): the run compiles its share before it waits
-    return Stop(types.SimpleNamespace(stdin=None, stdout=None, poll=lambda: 0))
+    return Stop(types.SimpleNamespace(stdout=None, poll=lambda: 0))
 
 precompile.start = start
 try:
@@ -314,38 +314,27 @@ def test_a_cache_check_that_fails_counts_as_not_compiled(monkeypatch):
 
 
 _FAKE_CHILD = """
-import sys
 print("noise without a newline", end="", flush=True)
 print()
 print("mecanum-precompile: batch", flush=True)
-print("mecanum-precompile: dynamics", flush=True)
-line = sys.stdin.readline().strip()
-print("mecanum-precompile: got " + line, flush=True)
+print("mecanum-precompile: outputs", flush=True)
 """
 
 
 def _piped(code: str) -> precompile.Precompile:
     return precompile.Precompile(
-        subprocess.Popen(
-            [sys.executable, "-c", code],
-            stdin=subprocess.PIPE,
-            stdout=subprocess.PIPE,
-            text=True,
-        )
+        subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
     )
 
 
-def test_the_run_and_its_dynamics_child_talk_through_pipes():
+def test_the_run_waits_for_its_dynamics_childs_stages_on_a_pipe():
     """The quick run waits for the child's stages in order (a stage already seen returns at
-    once), tells it when its tracking kernels are done, and a child that ends or hangs
-    before a stage is reported as such (the run then compiles for itself)."""
+    once), and a child that ends or hangs before a stage is reported as such (the run then
+    compiles for itself)."""
     with _piped(_FAKE_CHILD) as bg:
-        assert bg.wait_for("batch") and bg.wait_for("dynamics") and bg.wait_for("batch")
-        bg.tell(precompile.TRACKING_DONE)
-        assert bg.wait_for("got " + precompile.TRACKING_DONE)
+        assert bg.wait_for("batch") and bg.wait_for("outputs") and bg.wait_for("batch")
         assert bg.wait() is True
         assert bg.wait_for("never") is False  # ended without it
-        bg.tell("late")  # to an ended child: nothing happens
     with _piped("import time; time.sleep(60)") as hanging:
         assert hanging.wait_for("batch", timeout_s=0.3) is False
         assert hanging.proc.poll() is not None  # ended, not left behind
@@ -353,13 +342,11 @@ def test_the_run_and_its_dynamics_child_talk_through_pipes():
 
 
 def test_the_dynamics_child_reports_its_stages_on_a_warm_cache():
-    """The real child on a cache that holds everything: its stage at once, and no wait
-    for the run's line (nothing to compile)."""
+    """The real child on a cache that holds everything: its stages at once, in order
+    (nothing to compile)."""
     precompile.compile_dynamics_kernels()
-    precompile.compile_tracking_kernels(SCENARIO)
-    precompile.compile_closed_loop(SCENARIO)
     proc = subprocess.run(
-        [sys.executable, "-m", "mecanum.studies.precompile", "dynamics", str(SCENARIO)],
+        [sys.executable, "-m", "mecanum.studies.precompile", "dynamics"],
         capture_output=True,
         text=True,
         check=True,

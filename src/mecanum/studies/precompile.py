@@ -18,13 +18,14 @@ function of the child's family and then loads them from the cache:
   is in the cache (:data:`STAGES`, :meth:`Precompile.wait_for`); the run then compiles
   the derived outputs' contact pass and the steady-state terms while the child compiles
   their per-sample kernel (:func:`compile_outputs_kernel`, reported as the second stage,
-  which the run waits for before it simulates). Then the child, once the run has told it
-  that its tracking kernels are in the cache (:meth:`Precompile.tell`), compiles the
-  closed tracking loop, which the run's tracking sections take if it is ready in time and
-  every later quick run does (engine "auto"). Measured in one cold quick run (wall time of
-  each process's compilation, on 2 cores): the tracking kernels 16 s, the batch kernel
-  21.5 s, the per-sample kernel 4.1 s against the rest of the derived outputs 3.9 s, the
-  closed loop 3.9 s.
+  which the run waits for before it simulates). Measured in one cold quick run (wall time
+  of each process's compilation, on 2 cores): the tracking kernels 16 s, the batch kernel
+  21.5 s, the per-sample kernel 4.1 s against the rest of the derived outputs 3.9 s. The
+  child no longer compiles the closed tracking loop for later quick runs (3.9 s): once the
+  quick run lost its tuned-controller runs, the run ended before that compilation and
+  waited 2.8 s for it, and the quick run's two tracking runs take 0.1 s longer through
+  simulate() than through the loop (engine "auto" takes the loop when another command has
+  compiled it; the same numbers either way).
 
 Why the numbers cannot change, and what can go wrong:
 
@@ -40,8 +41,7 @@ Why the numbers cannot change, and what can go wrong:
   (the tests check both children and the quick run's work before it waits), and the
   parent compiles nothing of the child's family before waiting for it (or ending it), or
   of the child's stage that runs meanwhile (the quick run's part of the derived outputs
-  against the child's, a test compiles both on a cold cache and compares; and against the
-  closed loop, which calls both families and starts only after both are in the cache);
+  against the child's: a test compiles both on a cold cache and compares);
 * if the child fails, is slower than :data:`WAIT_S` or cannot start, the run compiles
   what it needs itself, as without it: the child only saves time;
 * no child when there is nothing to compile (every target cached: a warm run costs no
@@ -180,8 +180,7 @@ def compile_derived_kernels() -> None:
     :func:`compile_outputs_kernel`'s), then the right-hand side and the wheel terms of the
     steady states (the calls of studies.efficiency, made here directly: importing that
     module would import pandas, 0.5 s of a child's start; after the derived outputs, whose
-    mode_of they call). After :func:`compile_batch_kernel`; measured on a cold cache, it
-    compiles none of the functions :func:`compile_closed_loop` compiles."""
+    mode_of they call). After :func:`compile_batch_kernel`."""
     import numpy as np
 
     from ..dynamics import contact
@@ -202,41 +201,17 @@ def compile_derived_kernels() -> None:
     K.wheel_terms(np.zeros(6), np.zeros(4), p, np.empty(4), np.empty(4))
 
 
-def compile_closed_loop(scenario: str | Path) -> None:
-    """The compiled tracking loop (:func:`mecanum.tracking.loop.run_compiled`, with its RK4
-    step) by a short run of the tracking scenario ``scenario`` with the argument types of
-    the report's runs: the loop only (no metrics: their derived signals are the quick run's
-    own stage meanwhile); after both families (it calls the tracking law and the dynamics
-    step, loading them from the cache)."""
-    from ..tracking import CompiledRun, load_tracking_scenario
-
-    sc = load_tracking_scenario(scenario)
-    path = sc.build_reference()
-    CompiledRun(
-        sc.build_vehicle(), sc.build_surface(), path, sc.build_controller("pid"), 0.02,
-        sc.dt_s, sc.tracking_initial_state(path), sc.model, sc.record_every,
-        **sc.model_options(),
-    ).run()  # fmt: skip
-
-
 #: The stages the quick run's child reports (one line each on its stdout, in this order):
 #: the batch kernel is in the cache (the run may compile the rest of the derived outputs,
 #: :func:`compile_derived_kernels`), then the derived outputs' per-sample kernel (the run
 #: may simulate).
 STAGES = ("batch", "outputs")
-#: The line the run writes to the child's stdin once the tracking kernels are in the cache.
-TRACKING_DONE = "tracking"
 
 
-def dynamics_child(scenario: str | Path | None = None) -> None:
+def dynamics_child() -> None:
     """The quick run's child: :func:`compile_batch_kernel` and :func:`compile_outputs_kernel`,
     reporting each of :data:`STAGES` on stdout when done (after the first the run compiles
-    the rest of the derived outputs, :func:`compile_derived_kernels`); then, if a tracking
-    ``scenario`` is given, wait for the run's :data:`TRACKING_DONE` line on stdin (its
-    tracking kernels are in the cache: no function is compiled by both processes) and
-    compile the closed loop (:func:`compile_closed_loop`), which the run's tracking takes if
-    it is ready in time and every later quick run does (engine "auto"). End of stdin
-    without the line (the run ended or failed): no loop."""
+    the rest of the derived outputs, :func:`compile_derived_kernels`)."""
     out = os.fdopen(os.dup(1), "w")  # the stage lines; anything else printed is dropped
     os.dup2(os.open(os.devnull, os.O_WRONLY), 1)
     needed = _needed("dynamics")
@@ -244,19 +219,9 @@ def dynamics_child(scenario: str | Path | None = None) -> None:
         if needed:
             compile_stage()
         print(f"{_PREFIX}{stage}", file=out, flush=True)
-    if scenario is not None and _is_cold_loop():
-        if sys.stdin.readline().strip() == TRACKING_DONE:
-            compile_closed_loop(scenario)
 
 
 _PREFIX = "mecanum-precompile: "
-
-
-def _is_cold_loop() -> bool:
-    from ..dynamics.integrate import _is_cold
-    from ..tracking.loop import run_compiled
-
-    return _is_cold(run_compiled)
 
 
 #: Groups of work a child can be asked for: name -> (dispatchers it compiles, how (called
@@ -313,16 +278,6 @@ class Precompile:
             timer.cancel()
             timer.join()  # a child it ended is reaped before this returns
 
-    def tell(self, line: str) -> None:
-        """Write ``line`` to the child's stdin (nothing if it has none or has ended)."""
-        if self.proc is None or self.proc.stdin is None:
-            return
-        try:
-            self.proc.stdin.write(line + "\n")
-            self.proc.stdin.flush()
-        except (OSError, ValueError):  # the child ended: it needs nothing more
-            pass
-
     def close(self) -> None:
         """End the child if it still runs."""
         if self.proc is not None and self.proc.poll() is None:
@@ -334,46 +289,41 @@ class Precompile:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
-        for f in (self.proc.stdin, self.proc.stdout) if self.proc is not None else ():
-            if f is not None:
-                try:
-                    f.close()
-                except OSError:
-                    pass
+        if self.proc is not None and self.proc.stdout is not None:
+            try:
+                self.proc.stdout.close()
+            except OSError:
+                pass
 
 
-def _needed(group: str, *args: str | Path) -> bool:
+def _needed(group: str) -> bool:
     """True if some target of ``group`` has a cold cache (nothing compiled in this process,
-    no valid cache index on disk), judged as the dynamics' compile notice judges it; for
-    "dynamics" with a tracking scenario the closed loop counts too."""
+    no valid cache index on disk), judged as the dynamics' compile notice judges it."""
     from ..dynamics.integrate import _is_cold
 
-    cold = any(_is_cold(d) for d in GROUPS[group][0]())
-    return cold or (group == "dynamics" and bool(args) and _is_cold_loop())
+    return any(_is_cold(d) for d in GROUPS[group][0]())
 
 
 def start(group: str, *args: str | Path) -> Precompile:
     """Start a child compiling ``group`` (with the arguments ``args``: the tracking scenario
-    file for "tracking"; for "dynamics" optionally, then the child also compiles the closed
-    loop, :func:`dynamics_child`); without one (``proc`` None) if there is nothing to gain
-    (see the module docstring) or it cannot start. A "dynamics" child talks through pipes
-    (:meth:`Precompile.wait_for`, :meth:`Precompile.tell`)."""
+    file for "tracking", none for "dynamics"); without one (``proc`` None) if there is
+    nothing to gain (see the module docstring) or it cannot start. A "dynamics" child
+    reports its stages on a pipe (:meth:`Precompile.wait_for`)."""
     if os.environ.get(ENV_SWITCH, "1") == "0":
         return Precompile()
     try:
         from numba.core import config
 
-        if config.DISABLE_JIT or not _needed(group, *args):
+        if config.DISABLE_JIT or not _needed(group):
             return Precompile()
         env = dict(os.environ)
         root = str(Path(__file__).resolve().parents[2])  # the directory holding mecanum/
         env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
-        piped = group == "dynamics"
         proc = subprocess.Popen(
             [sys.executable, "-m", "mecanum.studies.precompile", group, *map(str, args)],
             env=env,
-            stdin=subprocess.PIPE if piped else subprocess.DEVNULL,
-            stdout=subprocess.PIPE if piped else subprocess.DEVNULL,
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.PIPE if group == "dynamics" else subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
             text=True,
         )

@@ -317,8 +317,9 @@ def reproduce(
     # (precompile, Setting.background; the results do not depend on it), started before
     # the imports below: a cold quick run waits for this child
     tracking_toml = data_file("track_sinusoid.toml")
-    # (the "dynamics" child also compiles the closed loop, later, for the next quick run)
-    background = precompile.start(setting.background, tracking_toml)
+    background = precompile.start(
+        setting.background, *((tracking_toml,) if setting.background == "tracking" else ())
+    )
     try:
         from .. import __version__
         from ..identify import identify, load_trials
@@ -502,15 +503,13 @@ def reproduce(
             with timed("Figs. 9-12: controller kernels and figures"):
                 if background.proc is not None:  # (no child: nothing to compile meanwhile)
                     precompile.compile_tracking_kernels(tracking_toml)
-                    background.tell(precompile.TRACKING_DONE)  # it may compile the loop
                 if not setting.all_figures:
                     _controller_figures(
                         _tracking_scenario(tracking_toml, setting), stage / "tracking"
                     )
             with timed("Dynamics kernels (derived outputs; waits for the second process)"):
                 # the child compiles the batch kernel, then the derived outputs' per-sample
-                # kernel while this process compiles the rest of them, then (for the next
-                # quick run) the closed loop while this one simulates
+                # kernel while this process compiles the rest of them
                 background.wait_for("batch")  # (or it was ended: compiled here, then)
                 if background.proc is not None:
                     precompile.compile_derived_kernels()
@@ -708,12 +707,6 @@ def reproduce(
             "in the paper's order."
         )
         headline.table(pd.DataFrame(headline_rows), "Paper against ours", "headline-table")
-        if setting.background == "dynamics" and background.proc is not None:
-            # a quick child still compiling the closed loop for the next quick run: let it
-            # finish (ending it would leave the next run to start it again, on simulate())
-            t_end = time.perf_counter()
-            background.wait()
-            result.timings_s["waiting for the second process"] = time.perf_counter() - t_end
         result.timings_s["total"] = time.perf_counter() - t_all
         about = rep.section("About this run", "about")
         meta = pd.DataFrame(
