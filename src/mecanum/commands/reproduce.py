@@ -19,10 +19,9 @@ def register(app: typer.Typer) -> None:
             bool,
             typer.Option(
                 help="Quick look: 3 roller angles on concrete, a 10 s tracking run, only the "
-                "paper's figures, no wheel-slip or MuJoCo section (measured on 2 cores: about "
-                "a quarter of the full run's time warm; cold, when both pay the one-time "
-                "compilation, about 0.4: compiling the dynamics and controller kernels, "
-                "which every section needs, bounds it)."
+                "paper's figures, none of our additions (tuned controllers, wheel slip, "
+                "MuJoCo). Measured on 2 cores: about a quarter of the full run's time cold "
+                "(both compiling their kernels first), about a third warm."
             ),
         ] = False,
         workers: Annotated[
