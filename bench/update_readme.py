@@ -50,6 +50,7 @@ def table(r: dict[str, Any]) -> str:
     rep_cold = _get(r, "reproduce.full_cold_s")
     rep_warm = _get(r, "reproduce.full_warm_s")
     quick_cold = _get(r, "reproduce.quick_cold_s")
+    quick_warm = _get(r, "reproduce.quick_warm_s")
     study_b = _get(r, "study.batch_kernel_s")
     study_loop = _get(r, "study.baseline_simulate_loop_s")
     cli = _get(r, "cli.command_s")
@@ -112,8 +113,11 @@ def table(r: dict[str, Any]) -> str:
         f"and the plots, as before: {_fmt(cli_base, '.2f')} s | {ratio(cli_base, cli)} | "
         f"<= 1.5 s |",
         f"| `mecanum reproduce`, full, cold (JIT compile included) | {_fmt(rep_cold, '.1f')} s; "
-        f"warm {_fmt(rep_warm, '.1f')} s | `--quick` cold: {_fmt(quick_cold, '.1f')} s | | "
-        f"< 60 s |",
+        f"warm {_fmt(rep_warm, '.1f')} s | | | < 60 s |",
+        f"| `mecanum reproduce --quick`, cold; warm | {_fmt(quick_cold, '.1f')} s; "
+        f"{_fmt(quick_warm, '.1f')} s | the full run, same benchmark | "
+        f"{_fmt(quick_cold and rep_cold and quick_cold / rep_cold, '.2f')}; "
+        f"{_fmt(quick_warm and rep_warm and quick_warm / rep_warm, '.2f')} of it | <= 1/3 |",
     ]
     return "\n".join(rows)
 
