@@ -441,18 +441,22 @@ def _mode(p, vx, vy, om, bm0, bm1, bm2):
     return smask, cand, s0, s1, s2, s3
 
 
+@nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)
+def _step_start(p, ps, t, tau, sched, k):
+    """What both codings of the fixed-mode RK4 step start from: the half step, the drive
+    term B M + a_ext at t, cos and sin of the heading, whether the torques vary in time."""
+    m0, m1, m2, m3 = _torques4(t, sched, k)
+    d0, d1, d2 = _drive(p, m0, m1, m2, m3)
+    return 0.5 * tau, d0, d1, d2, math.cos(ps), math.sin(ps), sched[2] > 1
+
+
 def _sub_mode_unrolled(p, x, y, ps, vx, vy, om, t, tau, sched, k, smask, s0, s1, s2, s3):
     """One fixed-mode RK4 step of length tau from t; returns the new state (6-tuple).
     Stuck set ``smask`` (0: every wheel rolls), Coulomb signs s0..s3 of the others.
 
     The four stages written out: the hot path's copy (:data:`_sub_mode_inline`); the
     general path calls :func:`_sub_mode`, the same arithmetic as a loop over the stages."""
-    h = 0.5 * tau
-    m0, m1, m2, m3 = _torques4(t, sched, k)
-    d0, d1, d2 = _drive(p, m0, m1, m2, m3)
-    c0 = math.cos(ps)
-    sn0 = math.sin(ps)
-    varying = sched[2] > 1
+    h, d0, d1, d2, c0, sn0, varying = _step_start(p, ps, t, tau, sched, k)
     # stage 1
     a3, a4, a5 = _acc_mode(p, vx, vy, om, d0, d1, d2, smask, s0, s1, s2, s3)
     a0 = vx * c0 - vy * sn0
@@ -509,12 +513,7 @@ def _sub_mode(p, x, y, ps, vx, vy, om, t, tau, sched, k, smask, s0, s1, s2, s3):
     here and 18.3 s with the loop (measured back to back in fresh caches). LLVM does not
     unroll the loop: only the event steps take it (every probe of :func:`_locate`), the
     common step inlines the unrolled stages (:data:`_sub_mode_inline`)."""
-    h = 0.5 * tau
-    m0, m1, m2, m3 = _torques4(t, sched, k)
-    d0, d1, d2 = _drive(p, m0, m1, m2, m3)
-    c0 = math.cos(ps)
-    sn0 = math.sin(ps)
-    varying = sched[2] > 1
+    h, d0, d1, d2, c0, sn0, varying = _step_start(p, ps, t, tau, sched, k)
     # stage j's twist and heading, from stage j-1's derivatives (k3..k5) and yaw rate
     svx = vx
     svy = vy
