@@ -616,11 +616,6 @@ _sub_mode_inline = nb.njit(cache=True, inline="always", error_model="numpy", nog
     _sub_mode_unrolled
 )
 
-#: :func:`_event_value` inlined into the hot path (the general path calls the plain one).
-_event_value_inline = nb.njit(cache=True, inline="always", error_model="numpy", nogil=True)(
-    _event_value.py_func
-)
-
 
 @nb.njit(cache=True, error_model="numpy", nogil=True)
 def _step_one_mode(p, x, y, ps, vx, vy, om, t, dt, sched, k):
@@ -660,10 +655,10 @@ def _step_one_mode(p, x, y, ps, vx, vy, om, t, dt, sched, k):
             and s3 * _v(p, 3, nx[3], nx[4], nx[5]) >= 0.0
         )
         return nx, ok
-    if (
-        _event_value_inline(p, nx[3], nx[4], nx[5], t + dt, sched, k, cand, cand, s0, s1, s2, s3)
-        < 0.0
-    ):
+    # the end test of a step with wheels at rest, a call: inlined here it cost 2.2 s of the
+    # batch kernel's cold compile and gained nothing measurable (1 or 2 wheels held
+    # throughout, every wheel rolling: alternated runs within their noise)
+    if _event_value(p, nx[3], nx[4], nx[5], t + dt, sched, k, cand, cand, s0, s1, s2, s3) < 0.0:
         return nx, False
     # every wheel at rest at the end: the general path decides whether it is held there
     rest = True
