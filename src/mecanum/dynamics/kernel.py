@@ -36,12 +36,13 @@ past a rounding-level disagreement by :func:`_past_event`), re-solves the mode t
 continues with the rest of the step. A vehicle with all four wheels stuck is at rest (JR
 has rank 3) and is held exactly.
 
-The common step (:func:`_step_one_mode`) skips the mode solve and the bisection: when every
-wheel rolls, or the wheels at rest form a set S with G_SS of full rank whose margin is met,
-it steps in that mode with the tabulated projection P_S = I - B_res X_S JR_S and accepts
-the step if the end test finds no event (the general path would have taken the same
-step). Compile time: only small leaf functions are inlined at numba level; the stage
-function, the event test and the mode solve are calls (docs/models.md, performance notes).
+The common step (:func:`_step_one_mode`) skips the mode solve and the event location: when
+every wheel rolls, or the wheels at rest form a set S with G_SS of full rank whose margin
+is met, it steps in that mode with the tabulated projection P_S = I - B_res X_S JR_S and
+accepts the step if the end test finds no event (the general path would have taken the
+same step). Compile time: besides small leaf functions only the common step's written-out
+RK4 stages are inlined at numba level; the event steps' stage loop, the event test and the
+mode solve are calls (docs/models.md, performance notes).
 """
 
 from __future__ import annotations

@@ -659,19 +659,15 @@ def reproduce(
 
         # ---- tuned controllers (our addition; shipped tuned files, see tuning_study) -------
         with timed("Tuned controllers"):
+            from . import tuning_study
+
             engines = {fuzzy.engine, pid.engine}
             if setting.tuning_section:
-                from .tuning_study import section as tuning_section
-
-                comp = tuning_section(rep, stage / "tuning", engine=setting.tracking_engine)
+                comp = tuning_study.section(rep, stage / "tuning", engine=setting.tracking_engine)
                 engines |= {r.engine for r in comp.results.values()}
                 result.key_numbers["tuning"] = comp.table.to_dict(orient="records")
             else:
-                rep.section("Tuned controllers (our addition, not in the paper)", "tuning").text(
-                    "Skipped in quick mode: the paper's fuzzy controller against its CMA-ES "
-                    "tuned version (fuzzy PD + I) and a tuned PID. Run mecanum reproduce "
-                    "without --quick for it."
-                )
+                tuning_study.skipped_section(rep)
 
         # ---- errata ------------------------------------------------------------------------
         with timed("Errata: printed vs exact model"):

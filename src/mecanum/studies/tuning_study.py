@@ -206,6 +206,19 @@ def plot_comparison(comp: TuningComparison):
     return fig
 
 
+#: The report section's title and anchor (:func:`section`, :func:`skipped_section`).
+SECTION = ("Tuned controllers (our addition, not in the paper)", "tuning")
+
+
+def skipped_section(report: Any) -> None:
+    """The section in quick mode: a line saying it was skipped, and how to get it."""
+    report.section(*SECTION).text(
+        "Skipped in quick mode: the paper's fuzzy controller against its CMA-ES tuned "
+        "version (fuzzy PD + I) and a tuned PID. Run mecanum reproduce without --quick "
+        "for it."
+    )
+
+
 def section(
     report: Any, folder: Path, quick: bool = False, engine: str | None = None
 ) -> TuningComparison:
@@ -225,7 +238,7 @@ def section(
         folder / "tuning_comparison.csv", comp.table.to_csv(index=False, float_format="%.6g")
     )
     save(plot_comparison(comp), folder / "tuning_comparison.png")
-    sec = report.section("Tuned controllers (our addition, not in the paper)", "tuning")
+    sec = report.section(*SECTION)
     sec.text(
         "The paper's fuzzy controller against the same controller with its membership "
         "breakpoints, universes and output scale tuned by CMA-ES (mecanum tune), with an added, "
